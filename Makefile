@@ -25,8 +25,10 @@ test: setup
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check . && $(BIN)/snakefmt --check Snakefile rules && $(BIN)/snakemake --lint
 
+# The UI on http://127.0.0.1:5000 over results/mlflow/mlflow.db (tests/test_dashboard.py
+# starts the same command line, synergy_elbow.dashboard.ui_command).
 dashboard: setup
-	$(BIN)/mlflow ui --backend-store-uri sqlite:///$(abspath results/mlflow/mlflow.db) --host 127.0.0.1 --port 5000
+	$(BIN)/python -m synergy_elbow.dashboard --store sqlite:///$(abspath results/mlflow/mlflow.db) --port 5000
 
 report: setup
 	$(BIN)/snakemake --report results/report.html

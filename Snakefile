@@ -11,11 +11,16 @@ min_version("9.27")
 configfile: "config.yaml"
 
 
+report: "report/workflow.rst"
+
+
 include: "rules/common.smk"
 include: "rules/data.smk"
 include: "rules/preprocess.smk"
 include: "rules/synergies.smk"
 include: "rules/study1.smk"
+include: "rules/study2.smk"
+include: "rules/study3.smk"
 
 
 onstart:
@@ -29,3 +34,5 @@ rule all:
         rules.preprocess.input,
         rules.synergies.input,
         rules.study1.input,
+        rules.study2.input,
+        rules.study3.input,

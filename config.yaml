@@ -270,6 +270,176 @@ study1:
   trace_subject: null
   # significance level of ANOVA/Tukey
   alpha: 0.05
+# SPEC §7
+study2:
+  # protocol of study 2 (SPEC §3: P2)
+  protocol: "P2"
+  # session the models are tested on
+  test_session: "s2"
+  # the DRL arm and its data
+  drl:
+    # SAC environment steps (SPEC §7: 200,000)
+    total_steps: 200000
+    # r = -b*error_p - c*|a|^2 - d*error_o
+    reward:
+      # weight of the fingertip-to-point error, 1/m
+      b: 10.0
+      # weight of the action energy ||a||^2 (-)
+      c: 0.01
+      # weight of the palm-down orientation error, 1/rad
+      d: 0.5
+    # SAC (stable-baselines3)
+    sac:
+      # Adam step size of all networks
+      learning_rate: 0.001
+      # replay buffer, transitions
+      buffer_size: 200000
+      # random-action warm-up, steps
+      learning_starts: 2000
+      # minibatch per gradient step
+      batch_size: 512
+      # Polyak averaging of the target critics
+      tau: 0.01
+      # discount (tracking is myopic)
+      gamma: 0.95
+      # environment steps (per env) between updates
+      train_freq: 4
+      # gradient steps per update
+      gradient_steps: 1
+      # hidden layers of actor and critics
+      net_arch: [128, 128]
+      # environments stepped together (DummyVecEnv)
+      n_envs: 1
+      # torch intra-op threads during training
+      torch_threads: 1
+      # checkpoint interval, env steps
+      checkpoint_every: 50000
+      # progress line interval, env steps
+      progress_every: 10000
+    # rollout repetitions per target (SPEC §7: 4)
+    repetitions: 4
+    # the rollout fails if any target's mean fingertip error exceeds this, m
+    max_mean_error_m: 0.03
+  # network inputs (SPEC §7)
+  inputs: ["sh_x", "sh_y", "sh_z"]
+  # previous time steps per prediction
+  window: 10
+  # CNN-LSTM (SPEC §7)
+  network:
+    # filters of the 1-D convolution
+    conv_channels: 32
+    # kernel of the 1-D convolution, frames
+    kernel_size: 3
+    # units per LSTM layer (SPEC §7: 256)
+    lstm_hidden: 256
+    # LSTM layers (SPEC §7: 2)
+    lstm_layers: 2
+    # dropout between and after the LSTMs
+    dropout: 0.1
+  # trainer (docs/study2.md)
+  training:
+    # maximum epochs (early stopping ends sooner)
+    epochs: 150
+    # windows per step; 0 = full batch
+    batch_size: 256
+    # Adam learning rate
+    learning_rate: 0.001
+    # epochs without validation gain before stop
+    patience: 15
+    # no early stop before this epoch (rides out early bumps)
+    min_epochs: 20
+    # smallest validation-loss gain that counts
+    min_delta: 1e-05
+    # blocks held out for validation
+    val_fraction: 0.2
+    # samples per block of the blocked split
+    val_block: 50
+    # torch threads per job (one job per core)
+    threads: 1
+  # Human-Avg training data: mean = the across-subject average movement per target of the other subjects; subjects = each other subject's own averages
+  human_avg: "mean"
+  # scarce data, augmentation (SPEC §7)
+  scenario_b:
+    # targets of the Human-Sparse data (SPEC §7)
+    human_targets: [1, 3, 5, 7]
+    # targets the Hybrid model adds from DRL-Data
+    drl_targets: [2, 4, 6, 8]
+    # the one repetition (1-based, per target) taken from each source
+    repetition: 1
+  # subject of the trace figure (Fig 3.7); null = the first
+  trace_subject: null
+  # significance level of ANOVA/Tukey
+  alpha: 0.05
+# SPEC §8
+study3:
+  # protocol of study 3 (SPEC §3: P3)
+  protocol: "P3"
+  # session the models are tested on; null = the last test_repetitions repetitions per target of the training session (the cohort's P3 has one session)
+  test_session: null
+  # repetitions per target held out for testing (test_session null)
+  test_repetitions: 1
+  # DOFs of the study-3 synergies (SPEC §5 5-DOF variant; must hold el_x, el_y); fitted on the training repetitions only (docs/study3.md)
+  synergy_dofs: ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
+  # synergies whose activations are predicted; null = the fewest explaining more than synergies.variance_threshold
+  components: null
+  # input sets: name -> columns (SPEC §8: 3DOF shoulder, 6DOF + head)
+  inputs: {"3dof": ["sh_x", "sh_y", "sh_z"], "6dof": ["sh_x", "sh_y", "sh_z", "hd_x", "hd_y", "hd_z"]}
+  # previous time steps per prediction, frames
+  window: 10
+  # synergy-space CNN-LSTM (SPEC §8)
+  network:
+    # filters of the 1-D convolution
+    conv_channels: 32
+    # kernel of the 1-D convolution, frames
+    kernel_size: 3
+    # units per LSTM layer (SPEC §7: 256)
+    lstm_hidden: 256
+    # LSTM layers (SPEC §7: 2)
+    lstm_layers: 2
+    # dropout between and after the LSTMs
+    dropout: 0.1
+  # trainer (docs/study3.md: sized for minutes on 2 cores)
+  training:
+    # maximum epochs (early stopping ends sooner)
+    epochs: 40
+    # windows per step; 0 = full batch
+    batch_size: 128
+    # Adam learning rate
+    learning_rate: 0.001
+    # epochs without validation gain before stop
+    patience: 6
+    # no early stop before this epoch (rides out early bumps)
+    min_epochs: 12
+    # smallest validation-loss gain that counts
+    min_delta: 1e-05
+    # blocks held out for validation
+    val_fraction: 0.2
+    # samples per block of the blocked split
+    val_block: 50
+    # torch threads per job (one job per core)
+    threads: 1
+  # keep every n-th training window per movement (120 Hz windows share 9 of 10 frames with their neighbour); 1 = all
+  train_stride: 3
+  # G-Model: training repetitions per target and subject (the first)
+  generic_repetitions: 1
+  # G-Model-AVG data: fs = each across-subject average resampled to its mean duration at preprocess.fs_hz (the stream's time base); normalised = the preprocess.n_samples samples of the averages
+  average_time_base: "fs"
+  # forward-kinematics arm: sidecar = the recording's JSON segments (fixed_arm when absent); fixed = fixed_arm for everyone
+  arm: "sidecar"
+  # fixed arm (cohort mean stature 1.72 m)
+  fixed_arm:
+    # upper arm length, m (0.186 x 1.72 m)
+    upper_arm_m: 0.32
+    # forearm length, m (0.146 x 1.72 m)
+    forearm_m: 0.251
+    # hand length to the fingertip, m
+    hand_m: 0.186
+  # a target counts as touched within this fingertip distance, m
+  touch_radius_m: 0.05
+  # generic models exported to TorchScript (<g|gavg>_<input set>)
+  export: ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"]
+  # subject of the trace and fingertip figures; null = the first
+  trace_subject: null
 # tracking
 mlflow:
   # MLflow tracking URI; null = sqlite store results/mlflow/mlflow.db (absolute path), or an http:// tracking server

@@ -81,21 +81,33 @@ def as_report(path, **options):
     return report(path, **options)
 
 
+# Study 2's simulated subject: its rollout is written here and preprocessed like a human's.
+DRL_SUBJECT = "DRL"
+DRL_RAW = "results/study2/drl/raw"
+DRL_SESSION = "s1"
+
+
 def raw_recording(wildcards):
-    """A recording and whichever sidecars it has (the cohort writes both)."""
-    stem = f"{RAW}/{wildcards.protocol}/{wildcards.subject}/{wildcards.session}"
+    """A recording and whichever sidecars it has (the cohort and the DRL rollout write both)."""
+    generated = SYNTHETIC or wildcards.subject == DRL_SUBJECT
+    root = DRL_RAW if wildcards.subject == DRL_SUBJECT else RAW
+    stem = f"{root}/{wildcards.protocol}/{wildcards.subject}/{wildcards.session}"
     key = (wildcards.protocol, wildcards.subject, wildcards.session)
-    files = {"recording": f"{stem}.csv" if SYNTHETIC else FOLDER_FILES[key]}
+    files = {"recording": f"{stem}.csv" if generated else FOLDER_FILES[key]}
     for key, path in (("events", f"{stem}.events.csv"), ("meta", f"{stem}.json")):
-        if SYNTHETIC or os.path.exists(path):
+        if generated or os.path.exists(path):
             files[key] = path
     return files
 
 
 def subject_movements(wildcards):
+    if wildcards.subject == DRL_SUBJECT:
+        keys = [DRL_SESSION]
+    else:
+        keys = sessions(wildcards.protocol, wildcards.subject)
     return [
         f"results/preprocess/{wildcards.protocol}/{wildcards.subject}/{k}.movements.parquet"
-        for k in sessions(wildcards.protocol, wildcards.subject)
+        for k in keys
     ]
 
 
@@ -157,3 +169,111 @@ def study1_inputs(wildcards):
     if S1["train_on"] == "movements":
         files["train"] = f"{base}/{S1_TRAIN_CFG['train_session']}.movements.parquet"
     return files
+
+
+# --- study 2 ----------------------------------------------------------------------------
+S2 = config["study2"]
+S2_ON = S2["protocol"] in PROTOCOLS
+S2_SUBJECTS = elbow_subjects(S2["protocol"]) if S2_ON else []
+S2_TRACE = S2["trace_subject"] or (S2_SUBJECTS[0] if S2_SUBJECTS else "none")
+S2_TRAIN = config["preprocess"]["train_session"][S2["protocol"]]
+S2_MODELS = (
+    ["DRL"]
+    + [f"{k}_{s}" for k in ("HumanAvg", "Sparse", "Hybrid") for s in S2_SUBJECTS]
+    if S2_ON
+    else []
+)
+S2_PRE = f"results/preprocess/{S2['protocol']}"
+S2_RAW_DRL = f"{DRL_RAW}/{S2['protocol']}/{DRL_SUBJECT}/{DRL_SESSION}"
+
+
+def study2_inputs(wildcards):
+    """A study-2 model's training data and the test movements of whom it is tested on."""
+    kind, _, subject = wildcards.model.partition("_")
+    others = [s for s in S2_SUBJECTS if s != subject]
+    files = {}
+    if kind == "DRL":
+        files["averages"] = [f"{S2_PRE}/{DRL_SUBJECT}/averages.parquet"]
+        tested = S2_SUBJECTS
+    elif kind == "HumanAvg":
+        files["averages"] = [f"{S2_PRE}/{s}/averages.parquet" for s in others]
+        tested = [subject]
+    else:
+        files["movements"] = f"{S2_PRE}/{subject}/{S2_TRAIN}.movements.parquet"
+        if kind == "Hybrid":
+            files["drl_movements"] = (
+                f"{S2_PRE}/{DRL_SUBJECT}/{DRL_SESSION}.movements.parquet"
+            )
+        tested = others
+    files["test"] = [
+        f"{S2_PRE}/{s}/{S2['test_session']}.movements.parquet" for s in tested
+    ]
+    return files
+
+
+# --- study 3 ----------------------------------------------------------------------------
+S3 = config["study3"]
+S3_ON = S3["protocol"] in PROTOCOLS
+S3_SUBJECTS = elbow_subjects(S3["protocol"]) if S3_ON else []
+S3_AMPUTEES = (
+    [s for s in subjects(S3["protocol"]) if s not in S3_SUBJECTS] if S3_ON else []
+)
+S3_INPUTS = list(S3["inputs"])
+S3_GENERIC = ["g", "gavg"]
+S3_TRAIN_SESSION = config["preprocess"]["train_session"][S3["protocol"]]
+S3_SESSIONS = [S3_TRAIN_SESSION] + ([S3["test_session"]] if S3["test_session"] else [])
+S3_SPLIT = {
+    **{k: S3[k] for k in ("protocol", "test_session", "test_repetitions", "inputs")},
+    "train_session": S3_TRAIN_SESSION,
+}
+S3_TRAIN_CFG = {
+    **S3_SPLIT,
+    **{
+        k: S3[k]
+        for k in (
+            "synergy_dofs",
+            "components",
+            "window",
+            "network",
+            "training",
+            "train_stride",
+            "generic_repetitions",
+            "average_time_base",
+        )
+    },
+    "n_samples": config["preprocess"]["n_samples"],
+    "fs_hz": config["preprocess"]["fs_hz"],
+    "variance_threshold": config["synergies"]["variance_threshold"],
+    "subjects": S3_SUBJECTS,
+}
+S3_EVAL_CFG = {
+    **S3_SPLIT,
+    "arm": S3["arm"],
+    "fixed_arm": S3["fixed_arm"],
+    "radius_m": S3["touch_radius_m"],
+    "subjects": S3_SUBJECTS,
+    "trace_subject": S3["trace_subject"] or (S3_SUBJECTS[0] if S3_SUBJECTS else "none"),
+}
+S3_GENERIC_MODELS = [
+    f"results/study3/models/{m}_{i}.pt" for m in S3_GENERIC for i in S3_INPUTS
+]
+S3_TABLES = ["table_4_1", "training", "touch", "similarity"]
+
+
+def s3_movements(subject, sessions=None):
+    """A study-3 subject's movements of the given (default: train and test) sessions."""
+    return [
+        f"results/preprocess/{S3['protocol']}/{subject}/{k}.movements.parquet"
+        for k in sessions or S3_SESSIONS
+    ]
+
+
+def s3_meta(subject):
+    """A study-3 subject's recording sidecar (arm segments and target positions)."""
+    return f"{RAW}/{S3['protocol']}/{subject}/{S3_TRAIN_SESSION}.json"
+
+
+def s3_export_movements():
+    """Movements the exported models are checked on: the first amputee's, else a subject's."""
+    who = (S3_AMPUTEES or S3_SUBJECTS or ["none"])[0]
+    return s3_movements(who, [S3_TRAIN_SESSION])[0]

@@ -13,6 +13,10 @@ if SYNTHETIC:
             "results/logs/data/generate_recording/{protocol}/{subject}/{session}.log",
         conda:
             "../envs/data.yaml"
+        threads: 1
+        resources:
+            mem_mb=500,
+            runtime=5,
         params:
             cfg=config["data"]["synthetic"],
             seed=config["seed"],
@@ -53,6 +57,10 @@ rule cohort_sanity:
         "results/logs/data/cohort_sanity.log",
     conda:
         "../envs/data.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         cfg={"fs_hz": config["preprocess"]["fs_hz"]},
     script:

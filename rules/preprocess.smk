@@ -11,6 +11,10 @@ rule preprocess_recording:
         "results/logs/preprocess/preprocess_recording/{protocol}/{subject}/{session}.log",
     conda:
         "../envs/preprocess.yaml"
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
     params:
         cfg={
             k: config["preprocess"][k]
@@ -32,6 +36,10 @@ rule average_movements:
         "results/logs/preprocess/average_movements/{protocol}/{subject}.log",
     conda:
         "../envs/preprocess.yaml"
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
     params:
         cfg=lambda wildcards: {
             "n_samples": config["preprocess"]["n_samples"],

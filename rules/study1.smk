@@ -70,6 +70,7 @@ rule cross_subject_study1:
         "results/logs/study1/cross_subject_study1.log",
     conda:
         "../envs/study1.yaml"
+    threads: 1
     resources:
         mem_mb=2000,
         runtime=20,
@@ -115,6 +116,10 @@ rule statistics_study1:
         "results/logs/study1/statistics_study1.log",
     conda:
         "../envs/study1.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         cfg={
             "alpha": S1["alpha"],
@@ -127,4 +132,4 @@ rule statistics_study1:
 
 rule study1:
     input:
-        rules.statistics_study1.output,
+        rules.statistics_study1.output if S1["protocol"] in PROTOCOLS else [],

@@ -17,6 +17,10 @@ rule fit_synergies:
         "results/logs/synergies/fit_synergies/{protocol}/{subject}.log",
     conda:
         "../envs/synergies.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         cfg=lambda wildcards: {
             **config["synergies"],
@@ -51,6 +55,10 @@ rule summarise_synergies:
         "results/logs/synergies/summarise_synergies/{protocol}.log",
     conda:
         "../envs/synergies.yaml"
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
     params:
         cfg={"variance_threshold": config["synergies"]["variance_threshold"]},
     script:

@@ -1,5 +1,7 @@
 """Study 1 features, targets and scoring: properties on small hand-made tables."""
 
+import logging
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -190,3 +192,34 @@ def test_grid_trains_saves_and_is_deterministic(data, tmp_path):
     np.testing.assert_array_equal(
         predict(model, x), predict(load_model(paths["direct_M1_I2"])[0], x)
     )
+
+
+def test_grid_logs_progress_and_keeps_traces_of_a_reduced_grid(data, tmp_path, caplog):
+    from dataclasses import replace
+
+    from synergy_elbow.study1_grid import train_subject_grid
+
+    _, fscale, weights = data
+    scaling = fscale[fscale["column"].isin(ANGLES)]
+    test = _averages().rename(columns={"target": "movement"}).assign(target=1)
+    grid = replace(_tiny_grid(), inputs=[2])  # no (2 layers, 6 inputs) model to trace
+    with caplog.at_level(logging.INFO, logger="synergy_elbow.study1_grid"):
+        out = train_subject_grid(
+            _averages(),
+            test,
+            scaling,
+            weights,
+            grid,
+            subject="S01",
+            seed=5,
+            by_train=["target"],
+            by_test=["movement"],
+            model_path=lambda stem: tmp_path / f"{stem}.pt",
+        )
+    lines = [r.getMessage() for r in caplog.records if r.name == "synergy_elbow.study1_grid"]
+    assert [line.split(" ", 2)[1] for line in lines] == ["1/3", "2/3", "3/3"]
+    assert all("elapsed" in line and "s left" in line for line in lines)
+    assert lines[-1].endswith("about 0 s left")
+    traced = out["predictions"][["layers", "inputs"]].drop_duplicates()
+    assert traced.to_numpy().tolist() == [[1, 2]]
+    assert out["predictions"]["methodology"].nunique() == 3

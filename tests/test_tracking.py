@@ -92,3 +92,20 @@ def test_children_are_nested_under_the_rule_run(store):
     children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent]
     assert sorted(r.data.tags["mlflow.runName"] for r in children) == ["m1", "m2"]
     assert {r.data.metrics["rmse"] for r in children} == {1.0, 2.0}
+
+
+def test_series_keep_their_steps(store):
+    run_id = tracking.log_run(
+        stage="study2",
+        rule="curve",
+        metrics={"final": 1.0},
+        series={"error_m": [(100, 0.5), (200, 0.25), (300, 0.1)]},
+    )
+    from mlflow.tracking import MlflowClient
+
+    history = MlflowClient(store).get_metric_history(run_id, "error_m")
+    assert [(m.step, m.value) for m in sorted(history, key=lambda m: m.step)] == [
+        (100, 0.5),
+        (200, 0.25),
+        (300, 0.1),
+    ]

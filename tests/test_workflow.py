@@ -29,17 +29,31 @@ TINY = {
         "inputs": [2, 6],
         "training": {"epochs": 25, "patience": 10},
     },
+    "study2": {
+        "drl": {
+            "total_steps": 3000,
+            "repetitions": 2,
+            "max_mean_error_m": 0.5,
+            "sac": {"learning_starts": 500, "checkpoint_every": 1500, "progress_every": 1000},
+        },
+        "network": {"conv_channels": 8, "lstm_hidden": 16},
+        "training": {"epochs": 5, "min_epochs": 2, "patience": 2},
+    },
 }
 EXPECTED = {
     "generate_recording": 10,
-    "preprocess_recording": 10,
-    "average_movements": 6,
+    "preprocess_recording": 11,
+    "average_movements": 7,
     "fit_synergies": 5,
     "summarise_synergies": 3,
     "cohort_sanity": 1,
     "train_study1": 2,
     "cross_subject_study1": 1,
     "statistics_study1": 1,
+    "train_sac": 1,
+    "rollout_drl": 1,
+    "train_study2": 7,
+    "statistics_study2": 1,
 }
 
 
@@ -127,6 +141,54 @@ def test_study1_tables_and_summary(ran):
     assert anova.loc[0, "df"] == 2 and anova.loc[1, "df"] == 3 * 4 - 3
     summary = (ran / "results/study1/summary.md").read_text()
     assert "synthetic" in summary and "11.01" in summary
+
+
+def test_study2_drl_data_models_and_summary(ran):
+    drl = pd.read_parquet(ran / "results/preprocess/P2/DRL/s1.movements.parquet")
+    assert sorted(drl.groupby("movement")["target"].first().value_counts()) == [2] * 8
+    tracking = pd.read_csv(ran / "results/study2/drl/tracking.csv")
+    assert list(tracking["target"]) == list(range(1, 9))
+    assert (ran / "results/study2/drl/checkpoints/sac_final.zip").exists()
+    models = sorted(p.stem for p in (ran / "results/study2/models").glob("*.pt"))
+    assert models == sorted(
+        ["DRL"] + [f"{k}_{s}" for k in ("HumanAvg", "Sparse", "Hybrid") for s in ("S01", "S02")]
+    )
+    t31 = pd.read_csv(ran / "results/study2/tables/table_3_1.csv")
+    assert list(t31["model_subject"]) == ["S01", "S02"]
+    reach = pd.read_csv(ran / "results/study2/tables/reach.csv")
+    assert set(reach["kind"]) == {"DRL", "HumanAvg"} and (reach["reach_error_cm"] >= 0).all()
+    summary = (ran / "results/study2/summary.md").read_text()
+    assert "synthetic" in summary.lower() and "5.14" in summary and "Table 3.1" in summary
+    for figure in ("similarity", "traces", "scenario_a_bars", "reach_polar", "scenario_b_boxes"):
+        assert (ran / f"results/study2/{figure}.png").stat().st_size > 10_000
+
+
+def test_sac_learning_curve_is_in_mlflow(ran):
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{ran / 'results/mlflow/mlflow.db'}")
+    experiment = client.get_experiment_by_name("synergy-elbow-study2")
+    (run,) = client.search_runs([experiment.experiment_id], filter_string="tags.rule = 'train_sac'")
+    history = client.get_metric_history(run.info.run_id, "mean_fingertip_error_m")
+    curve = pd.read_parquet(ran / "results/study2/drl/learning_curve.parquet")
+    assert len(history) == len(curve) > 3
+    assert sorted(m.step for m in history) == sorted(curve["step"])
+
+
+def test_a_policy_that_misses_never_becomes_drl_data(ran, tmp_path):
+    work = tmp_path / "copy"
+    shutil.copytree(ran, work, symlinks=True)
+    strict = validate_config(TINY)
+    strict["study2"]["drl"]["max_mean_error_m"] = 0.001
+    (work / "strict.yaml").write_text(yaml.safe_dump(strict))
+    target = "results/study2/drl/tracking.parquet"
+    done = snakemake(work, "--cores", "1", target, configfile=work / "strict.yaml", check=False)
+    assert done.returncode != 0
+    log = (work / "results/logs/study2/rollout_drl.log").read_text()
+    assert "misses the point on 8 of 8 targets" in log and "max_mean_error_m" in log
+    assert not (work / target).exists()
+    assert not (work / "results/study2/drl/raw/P2/DRL/s1.csv").exists()
+    assert (ran / "results/study2/drl/raw/P2/DRL/s1.csv").exists()
 
 
 def test_second_run_does_nothing(ran):

@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -9,10 +10,16 @@ SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
 
 def snakemake(
-    workdir: Path, *args: str, configfile: Path | None = None, check: bool = True
+    workdir: Path,
+    *args: str,
+    configfile: Path | None = None,
+    check: bool = True,
+    profile: str = "default",
+    env: Mapping[str, str] | None = None,
 ) -> subprocess.CompletedProcess:
     """Run the repository's Snakefile in ``workdir`` with its config (targets go in args;
-    they come before ``--configfile``, which takes several values)."""
+    they come before ``--configfile``, which takes several values), under the workflow
+    profile ``profiles/<profile>`` and the environment ``env`` (default: this process's)."""
     cmd = [
         SNAKEMAKE,
         "-s",
@@ -20,12 +27,12 @@ def snakemake(
         "-d",
         str(workdir),
         "--workflow-profile",
-        str(ROOT / "profiles" / "default"),
+        str(ROOT / "profiles" / profile),
         *args,
         "--configfile",
         str(configfile or workdir / "config.yaml"),
     ]
-    done = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir)
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, env=env)
     if check and done.returncode != 0:
         raise AssertionError(
             f"{' '.join(cmd)} failed:\n{done.stdout[-4000:]}\n{done.stderr[-8000:]}"

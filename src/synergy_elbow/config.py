@@ -227,6 +227,188 @@ class Study1Config(_Strict):
         return self
 
 
+class SacConfig(_Strict):
+    """SAC hyper-parameters and the run's resources (SB3 names where they exist).
+
+    Lives here, not in ``drl.sac``, so the workflow validates it without importing torch.
+    """
+
+    learning_rate: float = Field(1e-3, gt=0, description="Adam step size of all networks")
+    buffer_size: int = Field(200_000, ge=1, description="replay buffer, transitions")
+    learning_starts: int = Field(2_000, ge=0, description="random-action warm-up, steps")
+    batch_size: int = Field(512, ge=1, description="minibatch per gradient step")
+    tau: float = Field(0.01, gt=0, le=1, description="Polyak averaging of the target critics")
+    gamma: float = Field(0.95, gt=0, le=1, description="discount (tracking is myopic)")
+    train_freq: int = Field(4, ge=1, description="environment steps (per env) between updates")
+    gradient_steps: int = Field(1, ge=1, description="gradient steps per update")
+    net_arch: list[int] = Field([128, 128], description="hidden layers of actor and critics")
+    n_envs: int = Field(1, ge=1, description="environments stepped together (DummyVecEnv)")
+    torch_threads: int = Field(1, ge=1, description="torch intra-op threads during training")
+    checkpoint_every: int = Field(50_000, ge=1, description="checkpoint interval, env steps")
+    progress_every: int = Field(10_000, ge=1, description="progress line interval, env steps")
+
+
+class RewardConfig(_Strict):
+    b: float = Field(10.0, ge=0, description="weight of the fingertip-to-point error, 1/m")
+    c: float = Field(0.01, ge=0, description="weight of the action energy ||a||^2 (-)")
+    d: float = Field(0.5, ge=0, description="weight of the palm-down orientation error, 1/rad")
+
+
+class DrlConfig(_Strict):
+    total_steps: int = Field(200_000, ge=1, description="SAC environment steps (SPEC §7: 200,000)")
+    reward: RewardConfig = Field(
+        default_factory=RewardConfig, description="r = -b*error_p - c*|a|^2 - d*error_o"
+    )
+    sac: SacConfig = Field(default_factory=SacConfig, description="SAC (stable-baselines3)")
+    repetitions: int = Field(4, ge=1, description="rollout repetitions per target (SPEC §7: 4)")
+    max_mean_error_m: float = Field(
+        0.03,
+        gt=0,
+        description="the rollout fails if any target's mean fingertip error exceeds this, m",
+    )
+
+
+class CnnLstmConfig(_Strict):
+    conv_channels: int = Field(32, ge=1, description="filters of the 1-D convolution")
+    kernel_size: int = Field(3, ge=1, description="kernel of the 1-D convolution, frames")
+    lstm_hidden: int = Field(256, ge=1, description="units per LSTM layer (SPEC §7: 256)")
+    lstm_layers: int = Field(2, ge=1, description="LSTM layers (SPEC §7: 2)")
+    dropout: float = Field(0.1, ge=0, lt=1, description="dropout between and after the LSTMs")
+
+
+class ScenarioBConfig(_Strict):
+    human_targets: list[int] = Field(
+        [1, 3, 5, 7], min_length=1, description="targets of the Human-Sparse data (SPEC §7)"
+    )
+    drl_targets: list[int] = Field(
+        [2, 4, 6, 8], min_length=1, description="targets the Hybrid model adds from DRL-Data"
+    )
+    repetition: int = Field(
+        1, ge=1, description="the one repetition (1-based, per target) taken from each source"
+    )
+
+
+class Study2Config(_Strict):
+    protocol: Protocol = Field("P2", description="protocol of study 2 (SPEC §3: P2)")
+    test_session: str = Field("s2", description="session the models are tested on")
+    drl: DrlConfig = Field(default_factory=DrlConfig, description="the DRL arm and its data")
+    inputs: list[str] = Field(
+        ["sh_x", "sh_y", "sh_z"], min_length=1, description="network inputs (SPEC §7)"
+    )
+    window: int = Field(10, ge=1, description="previous time steps per prediction")
+    network: CnnLstmConfig = Field(default_factory=CnnLstmConfig, description="CNN-LSTM (SPEC §7)")
+    training: TrainingConfig = Field(
+        default_factory=lambda: TrainingConfig(
+            epochs=150, batch_size=256, learning_rate=1e-3, patience=15, min_epochs=20
+        ),
+        description="trainer (docs/study2.md)",
+    )
+    human_avg: Literal["mean", "subjects"] = Field(
+        "mean",
+        description="Human-Avg training data: mean = the across-subject average movement per "
+        "target of the other subjects; subjects = each other subject's own averages",
+    )
+    scenario_b: ScenarioBConfig = Field(
+        default_factory=ScenarioBConfig, description="scarce data, augmentation (SPEC §7)"
+    )
+    trace_subject: str | None = Field(
+        None, description="subject of the trace figure (Fig 3.7); null = the first"
+    )
+    alpha: float = Field(0.05, gt=0, lt=1, description="significance level of ANOVA/Tukey")
+
+
+class ArmConfig(_Strict):
+    upper_arm_m: float = Field(0.32, gt=0, description="upper arm length, m (0.186 x 1.72 m)")
+    forearm_m: float = Field(0.251, gt=0, description="forearm length, m (0.146 x 1.72 m)")
+    hand_m: float = Field(0.186, gt=0, description="hand length to the fingertip, m")
+
+
+class Study3Config(_Strict):
+    protocol: Protocol = Field("P3", description="protocol of study 3 (SPEC §3: P3)")
+    test_session: str | None = Field(
+        None,
+        description="session the models are tested on; null = the last test_repetitions "
+        "repetitions per target of the training session (the cohort's P3 has one session)",
+    )
+    test_repetitions: int = Field(
+        1, ge=1, description="repetitions per target held out for testing (test_session null)"
+    )
+    synergy_dofs: list[AngleName] = Field(
+        ["sh_x", "sh_y", "sh_z", "el_x", "el_y"],
+        min_length=2,
+        description="DOFs of the study-3 synergies (SPEC §5 5-DOF variant; must hold el_x, "
+        "el_y); fitted on the training repetitions only (docs/study3.md)",
+    )
+    components: int | None = Field(
+        None,
+        ge=1,
+        description="synergies whose activations are predicted; null = the fewest "
+        "explaining more than synergies.variance_threshold",
+    )
+    inputs: dict[str, list[AngleName]] = Field(
+        {
+            "3dof": ["sh_x", "sh_y", "sh_z"],
+            "6dof": ["sh_x", "sh_y", "sh_z", "hd_x", "hd_y", "hd_z"],
+        },
+        description="input sets: name -> columns (SPEC §8: 3DOF shoulder, 6DOF + head)",
+    )
+    window: int = Field(10, ge=1, description="previous time steps per prediction, frames")
+    network: CnnLstmConfig = Field(
+        default_factory=CnnLstmConfig, description="synergy-space CNN-LSTM (SPEC §8)"
+    )
+    training: TrainingConfig = Field(
+        default_factory=lambda: TrainingConfig(
+            epochs=40, batch_size=128, learning_rate=1e-3, patience=6, min_epochs=12
+        ),
+        description="trainer (docs/study3.md: sized for minutes on 2 cores)",
+    )
+    train_stride: int = Field(
+        3,
+        ge=1,
+        description="keep every n-th training window per movement (120 Hz windows share "
+        "9 of 10 frames with their neighbour); 1 = all",
+    )
+    generic_repetitions: int = Field(
+        1, ge=1, description="G-Model: training repetitions per target and subject (the first)"
+    )
+    average_time_base: Literal["fs", "normalised"] = Field(
+        "fs",
+        description="G-Model-AVG data: fs = each across-subject average resampled to its "
+        "mean duration at preprocess.fs_hz (the stream's time base); normalised = the "
+        "preprocess.n_samples samples of the averages",
+    )
+    arm: Literal["sidecar", "fixed"] = Field(
+        "sidecar",
+        description="forward-kinematics arm: sidecar = the recording's JSON segments "
+        "(fixed_arm when absent); fixed = fixed_arm for everyone",
+    )
+    fixed_arm: ArmConfig = Field(
+        default_factory=ArmConfig, description="fixed arm (cohort mean stature 1.72 m)"
+    )
+    touch_radius_m: float = Field(
+        0.05, gt=0, description="a target counts as touched within this fingertip distance, m"
+    )
+    export: list[str] = Field(
+        ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"],
+        description="generic models exported to TorchScript (<g|gavg>_<input set>)",
+    )
+    trace_subject: str | None = Field(
+        None, description="subject of the trace and fingertip figures; null = the first"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Study3Config":
+        if not {"el_x", "el_y"} <= set(self.synergy_dofs):
+            raise ValueError("synergy_dofs must hold el_x and el_y")
+        if self.components is not None and self.components > len(self.synergy_dofs):
+            raise ValueError("components exceeds the number of synergy_dofs")
+        for name in self.export:
+            model, _, inputs = name.partition("_")
+            if model not in ("g", "gavg") or inputs not in self.inputs:
+                raise ValueError(f"export: {name!r} is not <g|gavg>_<one of {list(self.inputs)}>")
+        return self
+
+
 class MlflowConfig(_Strict):
     tracking_uri: str | None = Field(
         None,
@@ -247,6 +429,8 @@ class Config(_Strict):
     )
     synergies: SynergyConfig = Field(default_factory=SynergyConfig, description="SPEC §5")
     study1: Study1Config = Field(default_factory=Study1Config, description="SPEC §6")
+    study2: Study2Config = Field(default_factory=Study2Config, description="SPEC §7")
+    study3: Study3Config = Field(default_factory=Study3Config, description="SPEC §8")
     mlflow: MlflowConfig = Field(default_factory=MlflowConfig, description="tracking")
 
 

@@ -54,6 +54,14 @@ class GridSpec:
     def keys(self) -> list[tuple[str, int, int]]:
         return [(m, ly, i) for i in self.inputs for m in self.methods for ly in self.layers]
 
+    def trace_key(self) -> tuple[int, int]:
+        """``trace`` where the grid has it, else its deepest model on the most inputs (a
+        reduced grid still stores test traces for the figure)."""
+        layers, inputs = self.trace
+        if layers in self.layers and inputs in self.inputs:
+            return self.trace
+        return max(self.layers), max(self.inputs)
+
 
 def model_name(method: str, layers: int, inputs: int) -> str:
     """File stem of one model of the grid, e.g. ``synergy2_M2_I6``."""
@@ -108,7 +116,7 @@ def train_subject_grid(
     test = add_velocities(test, by=by_test)
     fscale = feature_scaling(train, scaling)
     metrics, traces, histories = [], [], []
-    keys = grid.keys()
+    keys, trace = grid.keys(), grid.trace_key()
     start = time.perf_counter()
     for inputs in grid.inputs:
         data = _prepare(train, test, fscale, weights, grid, inputs, by_train, by_test)
@@ -158,7 +166,7 @@ def train_subject_grid(
                     )
                 )
                 histories.append(result.history.assign(**ids))
-                if (layers, inputs) == grid.trace:
+                if (layers, inputs) == trace:
                     traces.append(_trace(index, data.test.keys, actual, degrees, ids))
                 done = len(metrics)
                 elapsed = time.perf_counter() - start

@@ -120,11 +120,13 @@ class ChildRun:
     artifacts: Sequence[str | os.PathLike] = ()
 
 
-def _fill_run(client, run_id: str, run_name: str, params, metrics, artifacts) -> None:
+def _fill_run(client, run_id: str, run_name: str, params, metrics, artifacts, series=None) -> None:
     from mlflow.entities import Metric, Param, RunTag
 
     now = int(time.time() * 1000)
     batch_metrics = [Metric(k, float(v), now, 0) for k, v in (metrics or {}).items()]
+    for key, points in (series or {}).items():
+        batch_metrics += [Metric(key, float(v), now, int(step)) for step, v in points]
     batch_params = [Param(k, v) for k, v in _flatten(params or {}).items()]
     for start in range(0, max(len(batch_params), len(batch_metrics), 1), 100):
         _retry(
@@ -150,9 +152,11 @@ def log_run(
     metrics: Mapping[str, float] | None = None,
     artifacts: Iterable[str | os.PathLike] = (),
     children: Iterable[ChildRun] = (),
+    series: Mapping[str, Iterable[tuple[int, float]]] | None = None,
 ) -> str | None:
     """Log one finished run for a rule, with optional nested child runs; return its id
-    (``None`` when tracking is off)."""
+    (``None`` when tracking is off). ``series``: metrics with a history, name -> (step,
+    value) pairs (a learning curve)."""
     if not enabled():
         return None
     client = _client()
@@ -181,5 +185,5 @@ def log_run(
         _fill_run(
             client, created.info.run_id, child.name, child.params, child.metrics, child.artifacts
         )
-    _fill_run(client, run_id, run_name, params, metrics, artifacts)
+    _fill_run(client, run_id, run_name, params, metrics, artifacts, series)
     return run_id

@@ -163,3 +163,30 @@ def rollout(
     """
     r = run_rollout(policy, repetitions=repetitions, seed=seed, env_kwargs=env_kwargs)
     return r.samples, r.events, r.meta, r.tracking_error
+
+
+class TrackingError(RuntimeError):
+    """A policy does not track the point well enough to become training data."""
+
+
+def check_tracking(
+    tracking: pd.DataFrame, /, *, max_mean_error_m: float, source: str = "policy"
+) -> None:
+    """Raise :class:`TrackingError` if any target's mean fingertip error exceeds the limit.
+
+    A policy that did not learn must never silently become DRL-Data; the message names the
+    failing targets and their errors.
+    """
+    bad = tracking[tracking["mean_error_m"] > max_mean_error_m]
+    if len(bad):
+        listed = ", ".join(
+            f"target {r.target}: mean {r.mean_error_m * 100:.1f} cm, "
+            f"max {r.max_error_m * 100:.1f} cm"
+            for r in bad.itertuples()
+        )
+        raise TrackingError(
+            f"{source}: the rollout misses the point on {len(bad)} of {len(tracking)} targets "
+            f"(limit: mean {max_mean_error_m * 100:.1f} cm per target; study2.drl."
+            f"max_mean_error_m): {listed}. Train longer (study2.drl.total_steps) or check "
+            "the reward weights."
+        )

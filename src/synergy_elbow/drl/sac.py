@@ -15,35 +15,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch
-from pydantic import BaseModel, ConfigDict, Field
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.env_util import make_vec_env
 
+from synergy_elbow.config import SacConfig
 from synergy_elbow.drl.env import ReachArmEnv
 
 Progress = Callable[[str], None]
 CURVE_COLUMNS = ("step", "episode_reward", "mean_fingertip_error_m")
-
-
-class SacConfig(BaseModel):
-    """SAC hyper-parameters and the run's resources (SB3 names where they exist)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    learning_rate: float = Field(1e-3, gt=0, description="Adam step size of all networks")
-    buffer_size: int = Field(200_000, ge=1, description="replay buffer, transitions")
-    learning_starts: int = Field(2_000, ge=0, description="random-action warm-up, steps")
-    batch_size: int = Field(512, ge=1, description="minibatch per gradient step")
-    tau: float = Field(0.01, gt=0, le=1, description="Polyak averaging of the target critics")
-    gamma: float = Field(0.95, gt=0, le=1, description="discount (tracking is myopic)")
-    train_freq: int = Field(4, ge=1, description="environment steps (per env) between updates")
-    gradient_steps: int = Field(1, ge=1, description="gradient steps per update")
-    net_arch: list[int] = Field([128, 128], description="hidden layers of actor and critics")
-    n_envs: int = Field(1, ge=1, description="environments stepped together (DummyVecEnv)")
-    torch_threads: int = Field(1, ge=1, description="torch intra-op threads during training")
-    checkpoint_every: int = Field(50_000, ge=1, description="checkpoint interval, env steps")
-    progress_every: int = Field(10_000, ge=1, description="progress line interval, env steps")
+__all__ = ["SB3_DEFAULTS", "CurveCallback", "SacConfig", "make_sac", "train_sac"]
 
 
 #: SB3's own SAC defaults (the benchmark's baseline): 256 x 256, one update per step.

@@ -1,0 +1,196 @@
+# Stage study2 (SPEC §7): SAC motion cloning, DRL-Data, CNN-LSTM scenarios A and B.
+
+
+rule train_sac:
+    input:
+        code=pkg("drl/__init__", "drl/arm", "drl/env", "drl/task", "drl/sac"),
+    output:
+        policy="results/study2/drl/policy.zip",
+        checkpoints=directory("results/study2/drl/checkpoints"),
+        curve="results/study2/drl/learning_curve.parquet",
+        figure=as_report(
+            "results/study2/drl/learning_curve.png",
+            caption="../report/study2_learning_curve.rst",
+            category="Study 2",
+            subcategory="DRL arm",
+        ),
+    log:
+        "results/logs/study2/train_sac.log",
+    benchmark:
+        "results/benchmarks/study2/train_sac.tsv"
+    conda:
+        "../envs/study2.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=60,
+    params:
+        cfg={k: S2["drl"][k] for k in ("total_steps", "reward", "sac")},
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/train_sac.py"
+
+
+rule rollout_drl:
+    input:
+        policy=rules.train_sac.output.policy,
+        code=pkg("drl/__init__", "drl/arm", "drl/env", "drl/task", "drl/rollout", "io"),
+    output:
+        csv=f"{S2_RAW_DRL}.csv",
+        events=f"{S2_RAW_DRL}.events.csv",
+        meta=f"{S2_RAW_DRL}.json",
+        tracking="results/study2/drl/tracking.parquet",
+        tracking_csv="results/study2/drl/tracking.csv",
+        figure=as_report(
+            "results/study2/drl/reach_paths.png",
+            caption="../report/study2_reach_paths.rst",
+            category="Study 2",
+            subcategory="DRL arm",
+        ),
+    log:
+        "results/logs/study2/rollout_drl.log",
+    conda:
+        "../envs/study2.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        cfg={
+            "reward": S2["drl"]["reward"],
+            "repetitions": S2["drl"]["repetitions"],
+            "max_mean_error_m": S2["drl"]["max_mean_error_m"],
+        },
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/rollout_drl.py"
+
+
+rule train_study2:
+    input:
+        unpack(study2_inputs),
+        code=pkg("study2", "models", "train", "preprocess", "tables", "kinematics"),
+    output:
+        model="results/study2/models/{model}.pt",
+        metrics="results/study2/scores/{model}.metrics.parquet",
+        reach="results/study2/scores/{model}.reach.parquet",
+        predictions="results/study2/scores/{model}.predictions.parquet",
+        history="results/study2/scores/{model}.history.parquet",
+    log:
+        "results/logs/study2/train_study2/{model}.log",
+    benchmark:
+        "results/benchmarks/study2/train_study2/{model}.tsv"
+    wildcard_constraints:
+        model="DRL|(HumanAvg|Sparse|Hybrid)_[A-Za-z0-9-]+",
+    conda:
+        "../envs/study2.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        cfg={
+            **{
+                k: S2[k]
+                for k in (
+                    "inputs",
+                    "window",
+                    "network",
+                    "training",
+                    "human_avg",
+                    "scenario_b",
+                )
+            },
+            "train_session": S2_TRAIN,
+        },
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/train_study2.py"
+
+
+rule statistics_study2:
+    input:
+        metrics=expand("results/study2/scores/{model}.metrics.parquet", model=S2_MODELS),
+        reach=expand("results/study2/scores/{model}.reach.parquet", model=S2_MODELS),
+        traces=[
+            f"results/study2/scores/{m}.predictions.parquet"
+            for m in ("DRL", f"HumanAvg_{S2_TRACE}")
+        ],
+        averages=expand(
+            f"{S2_PRE}/{{subject}}/averages.parquet",
+            subject=S2_SUBJECTS + [DRL_SUBJECT],
+        ),
+        tracking=rules.rollout_drl.output.tracking,
+        drl_meta=rules.rollout_drl.output.meta,
+        code=pkg("study2", "study2_stats", "figures_study2", "stats", "tables"),
+    output:
+        tables=expand(
+            "results/study2/tables/{name}.{ext}",
+            name=("scenario_a", "reach", "table_3_1", "anova", "similarity"),
+            ext=("parquet", "csv"),
+        ),
+        markdown=as_report(
+            "results/study2/tables/tables.md",
+            caption="../report/study2_tables.rst",
+            category="Study 2",
+        ),
+        summary=as_report(
+            "results/study2/summary.md",
+            caption="../report/study2_summary.rst",
+            category="Study 2",
+        ),
+        similarity=as_report(
+            "results/study2/similarity.png",
+            caption="../report/study2_similarity.rst",
+            category="Study 2",
+            subcategory="Figures",
+        ),
+        traces=as_report(
+            "results/study2/traces.png",
+            caption="../report/study2_traces.rst",
+            category="Study 2",
+            subcategory="Figures",
+        ),
+        bars=as_report(
+            "results/study2/scenario_a_bars.png",
+            caption="../report/study2_bars.rst",
+            category="Study 2",
+            subcategory="Figures",
+        ),
+        polar=as_report(
+            "results/study2/reach_polar.png",
+            caption="../report/study2_polar.rst",
+            category="Study 2",
+            subcategory="Figures",
+        ),
+        boxes=as_report(
+            "results/study2/scenario_b_boxes.png",
+            caption="../report/study2_boxes.rst",
+            category="Study 2",
+            subcategory="Figures",
+        ),
+    log:
+        "results/logs/study2/statistics_study2.log",
+    conda:
+        "../envs/study2.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        cfg={
+            "alpha": S2["alpha"],
+            "synthetic": SYNTHETIC,
+            "subjects": S2_SUBJECTS,
+            "train_session": S2_TRAIN,
+            "trace_subject": S2_TRACE,
+            "columns": ["sh_x", "sh_y", "sh_z", "el_x", "el_y"],
+            "max_mean_error_m": S2["drl"]["max_mean_error_m"],
+        },
+    script:
+        "../workflow_scripts/statistics_study2.py"
+
+
+rule study2:
+    input:
+        rules.statistics_study2.output if S2_ON else [],

@@ -1,0 +1,185 @@
+"""Study 3 tables (Table 4.1, training cost, amputee touches) and the summary beside the
+source's numbers (SPEC §8)."""
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from synergy_elbow.study3 import MODEL_LABELS
+from synergy_elbow.tables import to_markdown
+
+# SPEC §8: the source's results (shape, not exact values: the data differ).
+SOURCE = {
+    "p_3dof_deg": 5.67,
+    "p_6dof_deg": 4.35,
+    "improvement_pct": 23.24,
+    "improvement_range_pct": (13.6, 44.8),
+    "avg_time_factor": 3.0,
+    "avg_data_fraction": 1 / 6,
+}
+
+
+def _mean_rmse(metrics: pd.DataFrame) -> pd.DataFrame:
+    return metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
+
+
+def table_4_1(metrics: pd.DataFrame, *, low: str = "3dof", high: str = "6dof") -> pd.DataFrame:
+    """Per subject the P-Model RMSE with both input sets and the % improvement of ``high``
+    over ``low``; a last row ``mean`` over subjects."""
+    p = _mean_rmse(metrics[metrics["model"] == "p"])
+    wide = p.pivot_table(index="test_subject", columns="inputs", values="value")
+    out = pd.DataFrame(
+        {
+            "subject": wide.index.astype(str),
+            f"rmse_{low}_deg": wide[low].to_numpy(float),
+            f"rmse_{high}_deg": wide[high].to_numpy(float),
+        }
+    )
+    out["improvement_pct"] = (
+        100 * (out[f"rmse_{low}_deg"] - out[f"rmse_{high}_deg"]) / out[f"rmse_{low}_deg"]
+    )
+    mean = {c: float(out[c].mean()) for c in out.columns if c != "subject"}
+    mean["improvement_pct"] = 100 * (1 - mean[f"rmse_{high}_deg"] / mean[f"rmse_{low}_deg"])
+    return pd.concat([out, pd.DataFrame([{"subject": "mean", **mean}])], ignore_index=True)
+
+
+def training_table(training: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
+    """Per model kind and input set: data size, epochs, wall time (P-Models: mean over
+    subjects) beside the mean RMSE and r over every test subject."""
+    rmse = _mean_rmse(metrics).groupby(["model", "inputs"])["value"].mean().rename("rmse_deg")
+    r = metrics[metrics["metric"] == "r"].groupby(["model", "inputs"])["value"].mean()
+    facts = ["n_movements", "n_windows", "epochs", "train_s", "n_parameters"]
+    cost = training.groupby(["model", "inputs"])[facts].mean()
+    out = cost.join(rmse).join(r.rename("r")).reset_index()
+    out.insert(1, "label", [MODEL_LABELS[m] for m in out["model"]])
+    order = {k: i for i, k in enumerate(MODEL_LABELS)}
+    return out.sort_values(["model", "inputs"], key=lambda s: s.map(order).fillna(s)).reset_index(
+        drop=True
+    )
+
+
+def touch_table(touch: pd.DataFrame) -> pd.DataFrame:
+    """Per subject, model and input set: targets touched and the mean closest distance."""
+    out = (
+        touch.groupby(["subject", "model", "inputs"])
+        .agg(
+            movements=("touched", "size"),
+            touched=("touched", "sum"),
+            closest_mean_m=("closest_m", "mean"),
+            closest_max_m=("closest_m", "max"),
+        )
+        .reset_index()
+    )
+    out["touched"] = out["touched"].astype("int64")
+    return out
+
+
+def similarity_table(similarity: pd.DataFrame) -> pd.DataFrame:
+    """Mean Pearson r per axis of the fingertip paths against the healthy average."""
+    if similarity.empty:
+        return pd.DataFrame(columns=["subject", "model", "inputs", "r_x", "r_y", "r_z"])
+    wide = similarity.pivot_table(index=["subject", "model", "inputs"], columns="axis", values="r")
+    wide.columns = [f"r_{a}" for a in wide.columns]
+    return wide.reset_index()
+
+
+def _fmt(value: float, unit: str = "") -> str:
+    return "n/a" if value is None or not np.isfinite(value) else f"{value:.2f}{unit}"
+
+
+def summary_markdown(
+    tables: Mapping[str, pd.DataFrame], *, synthetic: bool, radius_m: float, amputees: list[str]
+) -> str:
+    """Our study-3 numbers beside the source's, with the synthetic-data caveat."""
+    caveat = (
+        "**The data are synthetic.** They come from the project's kinematic model of human "
+        "reaching (docs/cohort.md), not from the source's 6 recorded people and amputee; the "
+        "model does not encode any expected result. Compare the shape, not the values."
+        if synthetic
+        else "Data: the recordings configured in `data.folder`."
+    )
+    t41 = tables["table_4_1"].set_index("subject")
+    mean = t41.loc["mean"]
+    per = t41.drop(index="mean")["improvement_pct"]
+    train = tables["training"].set_index(["model", "inputs"])
+    lines = [
+        "# Study 3 summary: 3D reaching with head orientation, generic models",
+        "",
+        caveat,
+        "",
+        "RMSE is the mean of el_x and el_y, degrees, on each subject's held-out test movements.",
+        "",
+        "| result | ours | source (SPEC §8) |",
+        "| --- | --- | --- |",
+        f"| P-Model 3DOF mean RMSE | {_fmt(mean['rmse_3dof_deg'], '°')} "
+        f"| {SOURCE['p_3dof_deg']}° |",
+        f"| P-Model 6DOF mean RMSE | {_fmt(mean['rmse_6dof_deg'], '°')} "
+        f"| {SOURCE['p_6dof_deg']}° |",
+        f"| 6DOF improvement (of the means) | {_fmt(mean['improvement_pct'], ' %')} "
+        f"| {SOURCE['improvement_pct']} % |",
+        f"| per-subject improvement range | {_fmt(per.min(), ' %')} to {_fmt(per.max(), ' %')} "
+        f"| {SOURCE['improvement_range_pct'][0]} % to {SOURCE['improvement_range_pct'][1]} % |",
+    ]
+    for inputs in sorted({i for _, i in train.index}):
+        if ("g", inputs) in train.index and ("gavg", inputs) in train.index:
+            g, a = train.loc[("g", inputs)], train.loc[("gavg", inputs)]
+            lines += [
+                f"| G vs G-AVG {inputs}: training windows | {g['n_windows']:.0f} vs "
+                f"{a['n_windows']:.0f} ({a['n_windows'] / g['n_windows']:.2f}×) "
+                f"| about {SOURCE['avg_data_fraction']:.2f}× |",
+                f"| G vs G-AVG {inputs}: training wall time | {g['train_s']:.1f} s vs "
+                f"{a['train_s']:.1f} s ({g['train_s'] / a['train_s']:.1f}× less) "
+                f"| about {SOURCE['avg_time_factor']:.0f}× less |",
+                f"| G vs G-AVG {inputs}: mean RMSE | {_fmt(g['rmse_deg'], '°')} vs "
+                f"{_fmt(a['rmse_deg'], '°')} | similar |",
+            ]
+    lines += ["", f"Touch radius {radius_m * 100:.1f} cm (fingertip to target centre).", ""]
+    touch = tables["touch"]
+    for label, part in (
+        ("able-bodied", touch[~touch["subject"].isin(amputees)]),
+        ("amputee", touch[touch["subject"].isin(amputees)]),
+    ):
+        for (model, inputs), rows in part.groupby(["model", "inputs"], sort=True):
+            name = MODEL_LABELS.get(model, "measured angles") + (
+                "" if model == "measured" else f" {inputs}"
+            )
+            lines.append(
+                f"* {label} ({', '.join(sorted(rows['subject']))}), {name}: target touched in "
+                f"{rows['touched'].sum()} of {rows['movements'].sum()} movements, mean closest "
+                f"distance {rows['closest_mean_m'].mean() * 100:.1f} cm"
+            )
+    similarity = tables["similarity"]
+    for row in similarity[similarity["subject"].isin(amputees)].itertuples(index=False):
+        lines.append(
+            f"* amputee {row.subject}, {MODEL_LABELS.get(row.model, row.model)} {row.inputs}: "
+            f"fingertip path vs healthy average r = {row.r_x:.2f} / {row.r_y:.2f} / {row.r_z:.2f} "
+            "(x / y / z)"
+        )
+    healthy = similarity[~similarity["subject"].isin(amputees)]
+    if not healthy.empty:
+        lines.append(
+            "* reference: able-bodied measured paths vs the other subjects' average r = "
+            + " / ".join(f"{healthy[f'r_{a}'].mean():.2f}" for a in "xyz")
+            + " (x / y / z)"
+        )
+    lines += [
+        "",
+        "Wall times are single-thread CPU training runs sharing the machine with the other "
+        "jobs of the run; they compare models of one run, not machines.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def tables_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
+    """Every study-3 table, readable."""
+    titles = {
+        "table_4_1": "Table 4.1: P-Model RMSE per subject, 3DOF vs 6DOF",
+        "training": "Training cost and accuracy of every model kind",
+        "touch": "Targets touched (closest fingertip approach per movement)",
+        "similarity": "Fingertip path vs the healthy average, Pearson r",
+    }
+    text = ["# Study 3 tables", ""]
+    for key, title in titles.items():
+        text += [f"## {title}", "", to_markdown(tables[key].drop(columns="table", errors="ignore"))]
+    return "\n".join(text)

@@ -1,0 +1,52 @@
+"""Rule evaluate_study3: every model on every able-bodied subject, fingertip tracking (SPEC §8)."""
+
+from synergy_elbow.figures_study3 import (
+    plot_accuracy,
+    plot_fingertip,
+    plot_pmodel_boxes,
+    plot_traces,
+)
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study3_eval import evaluate_all, load_subject
+from synergy_elbow.tables import write_table
+from synergy_elbow.tracking import log_run
+
+SCHEMAS = {
+    "metrics": "study3_metrics",
+    "predictions": "study3_predictions",
+    "fingertip": "study3_fingertip",
+    "touch": "study3_touch",
+}
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, names = smk.params.cfg, smk.params.cfg["subjects"]
+    n = len(smk.input.movements) // len(names)
+    subjects = [
+        load_subject(name, smk.input.movements[i * n : (i + 1) * n], smk.input.meta[i], cfg=cfg)
+        for i, name in enumerate(names)
+    ]
+    per = len(cfg["inputs"])
+    models = {name: smk.input.pmodels[i * per : (i + 1) * per] for i, name in enumerate(names)}
+    tables = evaluate_all({**models, "*": smk.input.generic}, subjects, radius_m=cfg["radius_m"])
+    for key, schema in SCHEMAS.items():
+        write_table(tables[key], getattr(smk.output, key), schema, config=cfg)
+    trace = cfg["trace_subject"]
+    plot_traces(tables["predictions"], smk.output.traces, subject=trace)
+    plot_pmodel_boxes(tables["metrics"], smk.output.boxes)
+    plot_accuracy(tables["metrics"], smk.output.accuracy)
+    plot_fingertip(tables["paths"], smk.output.fingertip_figure, subject=trace)
+    rmse = tables["metrics"].query("metric == 'rmse_deg' and dof == 'mean'")
+    means = rmse.groupby(["model", "inputs"])["value"].mean()
+    log_run(
+        stage="study3",
+        rule="evaluate_study3",
+        params=cfg,
+        metrics={f"rmse_deg.{m}_{i}": float(v) for (m, i), v in means.items()},
+        artifacts=[smk.output.boxes, smk.output.accuracy, smk.output.fingertip_figure],
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)

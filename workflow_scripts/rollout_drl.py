@@ -1,0 +1,47 @@
+"""Rule rollout_drl: the trained policy over the P2 protocol, recorded as subject DRL."""
+
+import logging
+
+from stable_baselines3 import SAC
+
+from synergy_elbow.drl.rollout import TrackingError, check_tracking, run_rollout
+from synergy_elbow.figures_study2 import plot_reach_paths
+from synergy_elbow.io import write_recording
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.tables import to_markdown, write_table, write_text
+from synergy_elbow.tracking import log_run
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, seed = smk.params.cfg, smk.params.seed
+    policy = SAC.load(smk.input.policy, device="cpu")
+    result = run_rollout(
+        policy, repetitions=cfg["repetitions"], seed=seed, env_kwargs=dict(cfg["reward"])
+    )
+    tracking = result.tracking_error
+    logging.info("fingertip tracking per target (m):\n%s", to_markdown(tracking))
+    try:
+        check_tracking(tracking, max_mean_error_m=cfg["max_mean_error_m"], source=smk.input.policy)
+    except TrackingError as err:
+        logging.error("%s", err)
+        raise
+    write_recording(smk.output.csv, result.samples, events=result.events, meta=result.meta)
+    write_table(tracking, smk.output.tracking, "study2_tracking", config=cfg)
+    write_text(tracking.to_csv(index=False), smk.output.tracking_csv)
+    plot_reach_paths(result, smk.output.figure)
+    log_run(
+        stage="study2",
+        rule="rollout_drl",
+        params={"seed": seed, **cfg},
+        metrics={
+            "mean_error_m": float(tracking["mean_error_m"].mean()),
+            "max_error_m": float(tracking["max_error_m"].max()),
+            **{f"mean_error_m.target{r.target}": r.mean_error_m for r in tracking.itertuples()},
+        },
+        artifacts=[smk.output.figure, smk.output.tracking_csv],
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)

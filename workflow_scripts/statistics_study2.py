@@ -1,0 +1,87 @@
+"""Rule statistics_study2: tables 3.x, figures 3.6-3.10 and the summary (SPEC §7)."""
+
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from synergy_elbow import figures_study2 as fig
+from synergy_elbow import study2_stats as st
+from synergy_elbow.io import read_meta
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study2 import similarity
+from synergy_elbow.tables import read_table, to_markdown, write_table, write_text
+from synergy_elbow.tracking import log_run
+
+
+def _read(paths, schema):
+    return pd.concat([read_table(p, schema) for p in paths], ignore_index=True)
+
+
+def _target_angles(meta: dict) -> dict[int, float]:
+    cx, _, cz = meta["rest"]
+    return {int(k): math.atan2(p[2] - cz, p[0] - cx) for k, p in meta["targets"].items()}
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, inp, out = smk.params.cfg, smk.input, smk.output
+    metrics, reach = _read(inp.metrics, "study2_metrics"), _read(inp.reach, "study2_reach")
+    averages = _read(inp.averages, "averages")
+    train = averages[(averages["session"] == cfg["train_session"]) | (averages["subject"] == "DRL")]
+    sim = similarity(train, reference=cfg["subjects"], columns=cfg["columns"])
+    tracking = read_table(inp.tracking, "study2_tracking")
+    results = st.comparisons(metrics, alpha=cfg["alpha"])
+    reach_t = st.reach_table(reach)
+    tables = {
+        "scenario_a": st.scenario_a_table(metrics),
+        "reach": reach_t,
+        "table_3_1": st.table_3_1(metrics),
+        "anova": st.anova_table(results),
+        "similarity": sim.assign(table="similarity"),
+    }
+    for name, table in tables.items():
+        path = Path(out.markdown).parent / f"{name}.parquet"
+        write_table(table.assign(table=name), path, "stats_table", config=cfg, inputs=inp.metrics)
+        write_text(table.to_csv(index=False), path.with_suffix(".csv"))
+    md = [f"## {name}\n\n{to_markdown(t)}\n" for name, t in tables.items() if name != "similarity"]
+    write_text("# Study 2 tables\n\n" + "\n".join(md), out.markdown)
+    write_text(
+        st.summary_markdown(
+            metrics,
+            reach,
+            sim,
+            tracking,
+            results,
+            synthetic=cfg["synthetic"],
+            max_mean_error_m=cfg["max_mean_error_m"],
+        ),
+        out.summary,
+    )
+    traces = {
+        Path(p).name.split("_")[0].split(".")[0]: read_table(p, "study2_predictions")
+        for p in inp.traces
+    }
+    fig.plot_similarity(sim, out.similarity, dofs=cfg["columns"])
+    fig.plot_traces(traces, out.traces, subject=cfg["trace_subject"])
+    fig.plot_scenario_a_bars(tables["scenario_a"], out.bars)
+    fig.plot_reach_polar(
+        reach_t, out.polar, target_angle_rad=_target_angles(read_meta(inp.drl_meta))
+    )
+    fig.plot_scenario_b_boxes(metrics, out.boxes)
+    a, t31 = tables["scenario_a"], tables["table_3_1"]
+    log_run(
+        stage="study2",
+        rule="statistics_study2",
+        params=cfg,
+        metrics={
+            "rmse_deg.DRL": float(a.loc[a["kind"] == "DRL", "rmse_deg_mean"].mean()),
+            "rmse_deg.HumanAvg": float(a.loc[a["kind"] == "HumanAvg", "rmse_deg_mean"].mean()),
+            "improvement_pct.mean": float(t31["improvement_pct"].mean()),
+        },
+        artifacts=[out.summary, out.similarity, out.bars, out.polar, out.boxes, out.traces],
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)

@@ -1,0 +1,57 @@
+"""Rule summarise_study3: Table 4.1, training cost, touches, the summary (SPEC §8)."""
+
+from pathlib import Path
+
+import pandas as pd
+
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study3_summary import (
+    similarity_table,
+    summary_markdown,
+    table_4_1,
+    tables_markdown,
+    touch_table,
+    training_table,
+)
+from synergy_elbow.tables import read_table, write_table, write_text
+from synergy_elbow.tracking import log_run
+
+
+def _read(paths, schema: str) -> pd.DataFrame:
+    return pd.concat([read_table(p, schema) for p in paths], ignore_index=True)
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, inp = smk.params.cfg, smk.input
+    metrics = read_table(inp.metrics, "study3_metrics")
+    touch = _read([inp.touch, *inp.amputee_touch], "study3_touch")
+    similarity = _read(inp.similarity, "study3_similarity") if inp.similarity else pd.DataFrame()
+    tables = {
+        "table_4_1": table_4_1(metrics),
+        "training": training_table(_read(inp.training, "study3_training"), metrics),
+        "touch": touch_table(touch),
+        "similarity": similarity_table(similarity),
+    }
+    out_dir = Path(smk.output.markdown).parent
+    for name, table in tables.items():
+        table = table.assign(table=name)
+        write_table(table, out_dir / f"{name}.parquet", "stats_table", config=cfg)
+        write_text(table.to_csv(index=False), out_dir / f"{name}.csv")
+    write_text(tables_markdown(tables), smk.output.markdown)
+    summary = summary_markdown(
+        tables, synthetic=cfg["synthetic"], radius_m=cfg["radius_m"], amputees=cfg["amputees"]
+    )
+    write_text(summary, smk.output.summary)
+    mean = tables["table_4_1"].set_index("subject").loc["mean"]
+    log_run(
+        stage="study3",
+        rule="summarise_study3",
+        params=cfg,
+        metrics={k: float(v) for k, v in mean.items()},
+        artifacts=[smk.output.markdown, smk.output.summary],
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)

@@ -1,0 +1,50 @@
+"""Rule train_pmodels_study3: one subject's P-Models, 3DOF and 6DOF (SPEC §8)."""
+
+import pandas as pd
+
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study3 import (
+    space_tables,
+    split,
+    subject_space,
+    train_input_sets,
+    training_children,
+)
+from synergy_elbow.tables import read_table, write_table
+from synergy_elbow.tracking import log_run
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, subject = smk.params.cfg, smk.wildcards.subject
+    movements = pd.concat([read_table(p, "movements") for p in smk.input.movements])
+    train, _ = split(movements, cfg=cfg)
+    space = subject_space(train, cfg=cfg)
+    paths = dict(zip(cfg["inputs"], smk.output.models, strict=True))
+    tables = train_input_sets(
+        train,
+        space,
+        cfg=cfg,
+        model="p",
+        model_subject=subject,
+        seed=smk.params.seed,
+        model_path=paths,
+    )
+    weights, scaling = space_tables(space, protocol=cfg["protocol"], subject=subject)
+    out, inputs = smk.output, smk.input.movements
+    write_table(tables["training"], out.training, "study3_training", config=cfg, inputs=inputs)
+    write_table(tables["history"], out.history, "study3_history", config=cfg, inputs=inputs)
+    write_table(weights, out.weights, "synergy_weights", config=cfg, inputs=inputs)
+    write_table(scaling, out.scaling, "scaling", config=cfg, inputs=inputs)
+    log_run(
+        stage="study3",
+        rule="train_pmodels_study3",
+        wildcards={"subject": subject},
+        params=cfg,
+        metrics={"train_s_total": float(tables["training"]["train_s"].sum())},
+        children=training_children(tables["training"], paths, cfg),
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)
