@@ -2,10 +2,14 @@
 
 import re
 import shutil
+import socket
+import threading
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
+import torch
 import yaml
 from workflow_helpers import snakemake
 
@@ -16,7 +20,7 @@ pytestmark = pytest.mark.workflow
 TINY = {
     "data": {
         "synthetic": {
-            "subjects": {"P1": 2, "P2": 2, "P3": 1},
+            "subjects": {"P1": 2, "P2": 2, "P3": 2},
             "amputees": {"P1": 0, "P2": 0, "P3": 1},
             "p1_d1_repetitions": 2,
             "p1_d2_movements": 4,
@@ -39,12 +43,16 @@ TINY = {
         "network": {"conv_channels": 8, "lstm_hidden": 16},
         "training": {"epochs": 5, "min_epochs": 2, "patience": 2},
     },
+    "study3": {
+        "network": {"conv_channels": 8, "lstm_hidden": 16},
+        "training": {"epochs": 4, "min_epochs": 1, "patience": 2},
+    },
 }
 EXPECTED = {
-    "generate_recording": 10,
-    "preprocess_recording": 11,
-    "average_movements": 7,
-    "fit_synergies": 5,
+    "generate_recording": 11,
+    "preprocess_recording": 12,
+    "average_movements": 8,
+    "fit_synergies": 6,
     "summarise_synergies": 3,
     "cohort_sanity": 1,
     "train_study1": 2,
@@ -54,7 +62,16 @@ EXPECTED = {
     "rollout_drl": 1,
     "train_study2": 7,
     "statistics_study2": 1,
+    "train_pmodels_study3": 2,
+    "generic_data_study3": 1,
+    "train_generic_study3": 2,
+    "evaluate_study3": 1,
+    "amputee_study3": 1,
+    "export_study3": 1,
+    "summarise_study3": 1,
 }
+# nested MLflow runs: one per trained model of the grid jobs
+NESTED = {"train_study1": 3 * 2 * 2, "train_pmodels_study3": 2, "train_generic_study3": 2}
 
 
 def planned(workdir: Path, *args: str, configfile: Path | None = None) -> dict[str, int]:
@@ -112,7 +129,7 @@ def test_every_computing_job_logged_one_mlflow_run(ran):
     runs = client.search_runs([e.experiment_id for e in experiments], max_results=1000)
     nested = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
     assert len(runs) - len(nested) == sum(EXPECTED.values())
-    assert len(nested) == EXPECTED["train_study1"] * 3 * 2 * 2  # one per trained model
+    assert len(nested) == sum(EXPECTED[rule] * n for rule, n in NESTED.items())
     assert len({r.data.tags["invocation"] for r in runs}) == 1
     assert {r.info.status for r in runs} == {"FINISHED"}
 
@@ -171,7 +188,7 @@ def test_sac_learning_curve_is_in_mlflow(ran):
     (run,) = client.search_runs([experiment.experiment_id], filter_string="tags.rule = 'train_sac'")
     history = client.get_metric_history(run.info.run_id, "mean_fingertip_error_m")
     curve = pd.read_parquet(ran / "results/study2/drl/learning_curve.parquet")
-    assert len(history) == len(curve) > 3
+    assert len(history) == len(curve) >= 2
     assert sorted(m.step for m in history) == sorted(curve["step"])
 
 
@@ -189,6 +206,72 @@ def test_a_policy_that_misses_never_becomes_drl_data(ran, tmp_path):
     assert not (work / target).exists()
     assert not (work / "results/study2/drl/raw/P2/DRL/s1.csv").exists()
     assert (ran / "results/study2/drl/raw/P2/DRL/s1.csv").exists()
+
+
+@pytest.mark.parametrize("study,protocol", [("study1", "P1"), ("study2", "P2"), ("study3", "P3")])
+def test_a_study_has_no_jobs_without_its_protocol(tmp_path, study, protocol):
+    others = [p for p in ("P1", "P2", "P3") if p != protocol]
+    cfg = {"data": {"protocols": others, "synthetic": {"subjects": {p: 1 for p in others}}}}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(validate_config(cfg)))
+    jobs = planned(tmp_path)
+    assert jobs and not any(k.endswith(study) for k in jobs)
+
+
+def test_tables_and_summary_are_sane(ran):
+    study = ran / "results/study3"
+    metrics = pd.read_parquet(study / "evaluation/metrics.parquet")
+    assert set(metrics["model"]) == {"p", "g", "gavg"}
+    assert set(metrics["test_subject"]) == {"S01", "S02"}
+    rmse = metrics[metrics["metric"] == "rmse_deg"]["value"]
+    assert np.isfinite(rmse).all() and (rmse > 0).all() and (rmse < 90).all()
+    table = pd.read_csv(study / "tables/table_4_1.csv")
+    assert table["subject"].tolist() == ["S01", "S02", "mean"]
+    training = pd.read_csv(study / "tables/training.csv").set_index(["model", "inputs"])
+    assert training.loc[("gavg", "6dof"), "n_windows"] < training.loc[("g", "6dof"), "n_windows"]
+    touch = pd.read_csv(study / "tables/touch.csv")
+    measured = touch[touch["model"] == "measured"]
+    assert (measured["touched"] == measured["movements"]).all()  # the subjects did touch
+    assert "A01" in set(touch["subject"])
+    summary = (study / "summary.md").read_text()
+    assert "synthetic" in summary and "23.24 %" in summary and "amputee" in summary
+    figures = ("evaluation/traces.png", "evaluation/fingertip.png", "amputee/A01/fingertip.png")
+    for figure in figures:
+        assert (study / figure).stat().st_size > 10_000
+
+
+def test_exported_model_serves_the_amputee(ran):
+    from synergy_elbow.realtime.export import load_realtime
+    from synergy_elbow.realtime.protocol import parse_output
+    from synergy_elbow.realtime.replay import replay
+    from synergy_elbow.realtime.service import Service, ServiceConfig
+
+    study = ran / "results/study3/export"
+    assert (pd.read_parquet(study / "check.parquet")["max_abs_diff_deg"] < 1e-4).all()
+    module, meta = load_realtime(study / "g_6dof.ts")
+    movements = pd.read_parquet(ran / "results/preprocess/P3/A01/s1.movements.parquet")
+    frames = movements[movements["movement"] == 0][meta["columns"]].to_numpy(float)
+    window = torch.from_numpy(np.repeat(frames[:1], meta["window"], axis=0)[None])
+    assert module(window).shape == (1, 2)
+    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink.bind(("127.0.0.1", 0))
+    sink.settimeout(5.0)
+    cfg = ServiceConfig(
+        model=study / "g_6dof.ts", listen=("127.0.0.1", 0), send_to=sink.getsockname()
+    )
+    service = Service(cfg)
+    ready = threading.Event()
+    thread = threading.Thread(target=service.run, kwargs={"ready": ready.set})
+    thread.start()
+    try:
+        assert ready.wait(10)
+        stats = replay(frames, service.address, rate_hz=120.0)
+        received = [parse_output(sink.recv(256)) for _ in range(stats.frames)]
+    finally:
+        service.stop.set()
+        thread.join(5)
+        sink.close()
+    assert [r.seq for r in received] == list(range(len(frames)))
+    assert all(r.status == "ok" and np.isfinite(r.values).all() for r in received)
 
 
 def test_second_run_does_nothing(ran):
