@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from realtime_helpers import replay_through
 
 from synergy_elbow.io import load_recording
 from synergy_elbow.io.export import angles_to_bvh
@@ -37,7 +38,6 @@ from synergy_elbow.realtime.protocol import (
     parse_frame,
     parse_output,
 )
-from synergy_elbow.realtime.replay import replay
 from synergy_elbow.realtime.service import Service, ServiceConfig
 from synergy_elbow.synergy import Synergies
 from synergy_elbow.train import make_windows, predict
@@ -299,29 +299,8 @@ def test_axis_stream_frames_give_the_importer_angles(tmp_path):
 
 
 def test_replay_to_service_on_loopback(exported, tmp_path):
-    cfg = ServiceConfig(
-        model=exported["dir"] / "model.ts",
-        listen=("127.0.0.1", 0),
-        send_to=("127.0.0.1", 0),
-        log=tmp_path / "frames.csv",
-    )
-    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sink.bind(("127.0.0.1", 0))
-    sink.settimeout(2.0)
-    cfg = ServiceConfig(**{**cfg.__dict__, "send_to": sink.getsockname()})
-    service = Service(cfg)
-    ready = threading.Event()
-    thread = threading.Thread(target=service.run, kwargs={"ready": ready.set})
-    thread.start()
-    try:
-        assert ready.wait(10)
-        movement = _movement(240)  # 2 s at 120 Hz
-        stats = replay(movement, service.address, rate_hz=120.0)
-        received = [parse_output(sink.recv(256)) for _ in range(stats.frames)]
-    finally:
-        service.stop.set()
-        thread.join(5)
-        sink.close()
+    movement = _movement(240)  # 2 s at 120 Hz
+    received = replay_through(exported["dir"] / "model.ts", movement, log=tmp_path / "frames.csv")
     assert [r.seq for r in received] == list(range(240))
     assert all(r.status == "ok" for r in received)
     offline = _offline_deg(exported["net"], exported["syn"], movement)
@@ -447,3 +426,15 @@ def test_sigterm_flushes_the_log(exported, tmp_path):
     assert table["sent"].iloc[-2] == "held"
     assert math.isfinite(table["el_y"].iloc[-2])
     assert Path(summary).exists()
+
+
+def test_forward_bench_runs_as_a_tiny_subprocess(tmp_path):
+    import json
+
+    out = tmp_path / "forward.json"
+    script = Path(__file__).resolve().parents[1] / "bench" / "bench_realtime_forward.py"
+    args = ["--frames", "20", "--rate-hz", "1000", "--out", str(out)]
+    subprocess.run([sys.executable, str(script), *args], check=True, capture_output=True)
+    forms = json.loads(out.read_text())["forms"]
+    assert set(forms) == {"eager", "torchscript", "frozen", "int8"}
+    assert all(0 < f["median_ms"] <= f["p99_ms"] <= f["max_ms"] for f in forms.values())

@@ -2,8 +2,6 @@
 
 import re
 import shutil
-import socket
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +9,7 @@ import pandas as pd
 import pytest
 import torch
 import yaml
+from realtime_helpers import replay_through
 from workflow_helpers import snakemake
 
 from synergy_elbow.config import validate_config
@@ -241,9 +240,6 @@ def test_tables_and_summary_are_sane(ran):
 
 def test_exported_model_serves_the_amputee(ran):
     from synergy_elbow.realtime.export import load_realtime
-    from synergy_elbow.realtime.protocol import parse_output
-    from synergy_elbow.realtime.replay import replay
-    from synergy_elbow.realtime.service import Service, ServiceConfig
 
     study = ran / "results/study3/export"
     assert (pd.read_parquet(study / "check.parquet")["max_abs_diff_deg"] < 1e-4).all()
@@ -252,24 +248,7 @@ def test_exported_model_serves_the_amputee(ran):
     frames = movements[movements["movement"] == 0][meta["columns"]].to_numpy(float)
     window = torch.from_numpy(np.repeat(frames[:1], meta["window"], axis=0)[None])
     assert module(window).shape == (1, 2)
-    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sink.bind(("127.0.0.1", 0))
-    sink.settimeout(5.0)
-    cfg = ServiceConfig(
-        model=study / "g_6dof.ts", listen=("127.0.0.1", 0), send_to=sink.getsockname()
-    )
-    service = Service(cfg)
-    ready = threading.Event()
-    thread = threading.Thread(target=service.run, kwargs={"ready": ready.set})
-    thread.start()
-    try:
-        assert ready.wait(10)
-        stats = replay(frames, service.address, rate_hz=120.0)
-        received = [parse_output(sink.recv(256)) for _ in range(stats.frames)]
-    finally:
-        service.stop.set()
-        thread.join(5)
-        sink.close()
+    received = replay_through(study / "g_6dof.ts", frames)
     assert [r.seq for r in received] == list(range(len(frames)))
     assert all(r.status == "ok" and np.isfinite(r.values).all() for r in received)
 
