@@ -7,6 +7,7 @@ from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
 from synergy_elbow import tracking
 from synergy_elbow.io import available_columns, read_meta, sidecar_paths
 from synergy_elbow.io.folder import discover_recordings, load_options
+from synergy_elbow.study2_grid import DRL, evaluated_on, model_names, parse_model
 
 config.update(validate_config(config))
 
@@ -82,7 +83,7 @@ def as_report(path, **options):
 
 
 # Study 2's simulated subject: its rollout is written here and preprocessed like a human's.
-DRL_SUBJECT = "DRL"
+DRL_SUBJECT = DRL
 DRL_RAW = "results/study2/drl/raw"
 DRL_SESSION = "s1"
 
@@ -177,36 +178,28 @@ S2_ON = S2["protocol"] in PROTOCOLS
 S2_SUBJECTS = elbow_subjects(S2["protocol"]) if S2_ON else []
 S2_TRACE = S2["trace_subject"] or (S2_SUBJECTS[0] if S2_SUBJECTS else "none")
 S2_TRAIN = config["preprocess"]["train_session"][S2["protocol"]]
-S2_MODELS = (
-    ["DRL"]
-    + [f"{k}_{s}" for k in ("HumanAvg", "Sparse", "Hybrid") for s in S2_SUBJECTS]
-    if S2_ON
-    else []
-)
+S2_MODELS = model_names(S2_SUBJECTS) if S2_ON else []
 S2_PRE = f"results/preprocess/{S2['protocol']}"
 S2_RAW_DRL = f"{DRL_RAW}/{S2['protocol']}/{DRL_SUBJECT}/{DRL_SESSION}"
 
 
 def study2_inputs(wildcards):
     """A study-2 model's training data and the test movements of whom it is tested on."""
-    kind, _, subject = wildcards.model.partition("_")
-    others = [s for s in S2_SUBJECTS if s != subject]
-    files = {}
-    if kind == "DRL":
-        files["averages"] = [f"{S2_PRE}/{DRL_SUBJECT}/averages.parquet"]
-        tested = S2_SUBJECTS
-    elif kind == "HumanAvg":
-        files["averages"] = [f"{S2_PRE}/{s}/averages.parquet" for s in others]
-        tested = [subject]
+    kind, subject = parse_model(wildcards.model)
+    if kind in ("DRL", "HumanAvg"):
+        given = (
+            [DRL_SUBJECT] if kind == "DRL" else [s for s in S2_SUBJECTS if s != subject]
+        )
+        files = {"averages": [f"{S2_PRE}/{s}/averages.parquet" for s in given]}
     else:
-        files["movements"] = f"{S2_PRE}/{subject}/{S2_TRAIN}.movements.parquet"
+        files = {"movements": f"{S2_PRE}/{subject}/{S2_TRAIN}.movements.parquet"}
         if kind == "Hybrid":
             files["drl_movements"] = (
                 f"{S2_PRE}/{DRL_SUBJECT}/{DRL_SESSION}.movements.parquet"
             )
-        tested = others
     files["test"] = [
-        f"{S2_PRE}/{s}/{S2['test_session']}.movements.parquet" for s in tested
+        f"{S2_PRE}/{s}/{S2['test_session']}.movements.parquet"
+        for s in evaluated_on(wildcards.model, S2_SUBJECTS)
     ]
     return files
 

@@ -69,7 +69,15 @@ rule rollout_drl:
 rule train_study2:
     input:
         unpack(study2_inputs),
-        code=pkg("study2", "models", "train", "preprocess", "tables", "kinematics"),
+        code=pkg(
+            "study2",
+            "study2_grid",
+            "models",
+            "train",
+            "preprocess",
+            "tables",
+            "kinematics",
+        ),
     output:
         model="results/study2/models/{model}.pt",
         metrics="results/study2/scores/{model}.metrics.parquet",

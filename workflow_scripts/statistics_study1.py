@@ -2,8 +2,6 @@
 
 from pathlib import Path
 
-import pandas as pd
-
 from synergy_elbow.figures_study1 import plot_cross_subject, plot_traces
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.study1_stats import (
@@ -13,14 +11,14 @@ from synergy_elbow.study1_stats import (
     summary_markdown,
     tables_markdown,
 )
-from synergy_elbow.tables import read_table, write_table, write_text
+from synergy_elbow.tables import read_table, read_tables, write_table, write_text
 from synergy_elbow.tracking import log_run
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg = smk.params.cfg
-    metrics = pd.concat([read_table(p, "study1_metrics") for p in smk.input.metrics])
+    metrics = read_tables(smk.input.metrics, "study1_metrics")
     cross = read_table(smk.input.cross, "study1_cross")
     layers, inputs = cfg["cross_subject"]["layers"], max(cfg["cross_subject"]["inputs"])
     corr = correlation_table(metrics, layers=layers, inputs=inputs)

@@ -3,19 +3,14 @@
 import math
 from pathlib import Path
 
-import pandas as pd
-
 from synergy_elbow import figures_study2 as fig
 from synergy_elbow import study2_stats as st
 from synergy_elbow.io import read_meta
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.study2 import similarity
-from synergy_elbow.tables import read_table, to_markdown, write_table, write_text
+from synergy_elbow.study2_grid import parse_model
+from synergy_elbow.tables import read_table, read_tables, to_markdown, write_table, write_text
 from synergy_elbow.tracking import log_run
-
-
-def _read(paths, schema):
-    return pd.concat([read_table(p, schema) for p in paths], ignore_index=True)
 
 
 def _target_angles(meta: dict) -> dict[int, float]:
@@ -26,8 +21,9 @@ def _target_angles(meta: dict) -> dict[int, float]:
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg, inp, out = smk.params.cfg, smk.input, smk.output
-    metrics, reach = _read(inp.metrics, "study2_metrics"), _read(inp.reach, "study2_reach")
-    averages = _read(inp.averages, "averages")
+    metrics = read_tables(inp.metrics, "study2_metrics")
+    reach = read_tables(inp.reach, "study2_reach")
+    averages = read_tables(inp.averages, "averages")
     train = averages[(averages["session"] == cfg["train_session"]) | (averages["subject"] == "DRL")]
     sim = similarity(train, reference=cfg["subjects"], columns=cfg["columns"])
     tracking = read_table(inp.tracking, "study2_tracking")
@@ -59,8 +55,8 @@ def main(smk) -> None:
         out.summary,
     )
     traces = {
-        Path(p).name.split("_")[0].split(".")[0]: read_table(p, "study2_predictions")
-        for p in inp.traces
+        parse_model(t["model"].iloc[0])[0]: t
+        for t in (read_table(p, "study2_predictions") for p in inp.traces)
     }
     fig.plot_similarity(sim, out.similarity, dofs=cfg["columns"])
     fig.plot_traces(traces, out.traces, subject=cfg["trace_subject"])

@@ -13,23 +13,21 @@ from synergy_elbow.study3_summary import (
     touch_table,
     training_table,
 )
-from synergy_elbow.tables import read_table, write_table, write_text
+from synergy_elbow.tables import read_table, read_tables, write_table, write_text
 from synergy_elbow.tracking import log_run
-
-
-def _read(paths, schema: str) -> pd.DataFrame:
-    return pd.concat([read_table(p, schema) for p in paths], ignore_index=True)
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg, inp = smk.params.cfg, smk.input
     metrics = read_table(inp.metrics, "study3_metrics")
-    touch = _read([inp.touch, *inp.amputee_touch], "study3_touch")
-    similarity = _read(inp.similarity, "study3_similarity") if inp.similarity else pd.DataFrame()
+    touch = read_tables([inp.touch, *inp.amputee_touch], "study3_touch")
+    similarity = pd.DataFrame()
+    if inp.similarity:
+        similarity = read_tables(inp.similarity, "study3_similarity")
     tables = {
         "table_4_1": table_4_1(metrics),
-        "training": training_table(_read(inp.training, "study3_training"), metrics),
+        "training": training_table(read_tables(inp.training, "study3_training"), metrics),
         "touch": touch_table(touch),
         "similarity": similarity_table(similarity),
     }

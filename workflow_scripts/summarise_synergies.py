@@ -1,17 +1,15 @@
 """Rule summarise_synergies: components kept and variance explained, one row per subject."""
 
-import pandas as pd
-
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.synergy import summarise_subjects
-from synergy_elbow.tables import read_table, to_markdown, write_table, write_text
+from synergy_elbow.tables import read_tables, to_markdown, write_table, write_text
 from synergy_elbow.tracking import log_run
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    variance = pd.concat([read_table(p, "synergy_variance") for p in smk.input.variance])
-    recon = pd.concat([read_table(p, "synergy_reconstruction") for p in smk.input.reconstruction])
+    variance = read_tables(smk.input.variance, "synergy_variance")
+    recon = read_tables(smk.input.reconstruction, "synergy_reconstruction")
     summary = summarise_subjects(variance, recon)
     inputs = [*smk.input.variance, *smk.input.reconstruction]
     write_table(summary, smk.output.table, "synergy_summary", config=smk.params.cfg, inputs=inputs)

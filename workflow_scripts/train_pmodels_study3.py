@@ -1,7 +1,5 @@
 """Rule train_pmodels_study3: one subject's P-Models, 3DOF and 6DOF (SPEC §8)."""
 
-import pandas as pd
-
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.study3 import (
     space_tables,
@@ -10,14 +8,14 @@ from synergy_elbow.study3 import (
     train_input_sets,
     training_children,
 )
-from synergy_elbow.tables import read_table, write_table
+from synergy_elbow.tables import read_tables, write_table
 from synergy_elbow.tracking import log_run
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg, subject = smk.params.cfg, smk.wildcards.subject
-    movements = pd.concat([read_table(p, "movements") for p in smk.input.movements])
+    movements = read_tables(smk.input.movements, "movements")
     train, _ = split(movements, cfg=cfg)
     space = subject_space(train, cfg=cfg)
     paths = dict(zip(cfg["inputs"], smk.output.models, strict=True))

@@ -16,18 +16,14 @@ from synergy_elbow.study2 import (
     score_predictions,
     training_data,
 )
-from synergy_elbow.tables import read_table, write_table
+from synergy_elbow.tables import read_table, read_tables, write_table
 from synergy_elbow.tracking import log_run
 from synergy_elbow.train import TrainConfig, progress_logger, save_model
 
 
-def _read(paths, schema):
-    return pd.concat([read_table(p, schema) for p in paths], ignore_index=True)
-
-
 def _training_averages(paths, session: str) -> pd.DataFrame:
     """The averages of the training session (the DRL rollout has one session only)."""
-    averages = _read(paths, "averages")
+    averages = read_tables(paths, "averages")
     return averages[(averages["session"] == session) | (averages["subject"] == "DRL")]
 
 
@@ -62,13 +58,16 @@ def main(smk) -> None:
     save_model(smk.output.model, fitted.model, fitted.spec, fitted.extra)
     keys = {"model": name, "kind": kind, "scenario": SCENARIO[kind], "model_subject": subject}
     metrics, reach, traces = [], [], []
+    arm = reach_arm()
     for path in inp.test:
         test = read_table(path, "movements")
         who = str(test["subject"].iloc[0])
         predicted = predict_elbow(fitted.model, fitted.extra, test)
         metrics.append(score_predictions(predicted, **keys, test_subject=who))
-        reach.append(reach_errors(predicted, reach_arm()).assign(**keys, test_subject=who))
-        traces.append(predicted.drop(columns=["protocol", "subject", "session"]))
+        reach.append(reach_errors(predicted, arm).assign(**keys, test_subject=who))
+        traces.append(
+            predicted.drop(columns=["protocol", "subject", "session"]).assign(test_subject=who)
+        )
     result = fitted.result
     metrics = pd.concat(metrics, ignore_index=True).assign(
         epochs=result.epochs_run,
@@ -76,10 +75,7 @@ def main(smk) -> None:
         train_s=result.wall_s,
         n_windows=fitted.n_windows,
     )
-    traces = pd.concat(
-        traces, keys=[m["test_subject"].iloc[0] for m in reach], names=["test_subject"]
-    )
-    traces = traces.reset_index(level=0).assign(model=name).astype({"target": "int64"})
+    traces = pd.concat(traces, ignore_index=True).assign(model=name).astype({"target": "int64"})
     history = result.history.assign(model=name)
     for table, path, schema in (
         (metrics, smk.output.metrics, "study2_metrics"),

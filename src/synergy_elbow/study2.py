@@ -26,42 +26,13 @@ from synergy_elbow.kinematics import ELBOW, SHOULDER, ArmSegments, fingertip
 from synergy_elbow.models import ModelSpec
 from synergy_elbow.preprocess import apply_scaling, fit_scaling, invert_scaling
 from synergy_elbow.study1 import score, tidy_scores
+from synergy_elbow.study2_grid import DRL, KINDS, SCENARIO, evaluated_on, model_names, parse_model
 from synergy_elbow.train import TrainConfig, TrainResult, fit_model, make_windows, predict
 
 log = logging.getLogger(__name__)
+__all__ = ["DRL", "KINDS", "SCENARIO", "evaluated_on", "model_names", "parse_model"]
 
-DRL = "DRL"
-KINDS = ("DRL", "HumanAvg", "Sparse", "Hybrid")
-SCENARIO = {"DRL": "A", "HumanAvg": "A", "Sparse": "B", "Hybrid": "B"}
 Progress = Callable[[int, float, float], None]
-
-
-# --- the model grid --------------------------------------------------------------------------
-
-
-def model_names(subjects: Sequence[str]) -> list[str]:
-    """Every model of the study: DRL, then per subject HumanAvg, Sparse and Hybrid."""
-    return [DRL] + [f"{kind}_{s}" for kind in KINDS[1:] for s in subjects]
-
-
-def parse_model(name: str) -> tuple[str, str]:
-    """``(kind, subject)`` of a model name; the DRL model's subject is ``DRL``."""
-    if name == DRL:
-        return DRL, DRL
-    kind, _, subject = name.partition("_")
-    if kind not in KINDS[1:] or not subject:
-        raise ValueError(f"study2: unknown model name {name!r} (expected e.g. Sparse_S01)")
-    return kind, subject
-
-
-def evaluated_on(name: str, subjects: Sequence[str]) -> list[str]:
-    """Whom a model is tested on: scenario A its held-out subject (DRL: all), B the others."""
-    kind, subject = parse_model(name)
-    if kind == DRL:
-        return list(subjects)
-    if kind == "HumanAvg":
-        return [subject]
-    return [s for s in subjects if s != subject]
 
 
 # --- training data ---------------------------------------------------------------------------

@@ -65,9 +65,8 @@ def comparisons(metrics: pd.DataFrame, *, alpha: float) -> dict[str, Result | st
     out: dict[str, Result | str] = {}
     rmse = _rmse(metrics)
     for name, kinds in COMPARISONS.items():
-        part = rmse[rmse["kind"].isin(kinds)]
-        part = part.assign(kind=pd.Categorical(part["kind"], categories=kinds)).sort_values("kind")
-        part = part.assign(kind=part["kind"].astype(str))
+        # compare_groups orders the groups by first appearance: the baseline first
+        part = pd.concat([rmse[rmse["kind"] == kind] for kind in kinds])
         try:
             out[name] = compare_groups(part, group="kind", value="value", alpha=alpha)
         except ValueError as err:
@@ -118,37 +117,17 @@ def summary_markdown(
     rmse_b = _rmse(metrics[metrics["scenario"] == "B"])
     sim = similarity.groupby("subject")["r"].mean()
     humans = sim.drop("DRL", errors="ignore")
+    frames = {"a": (a, "rmse_deg_mean"), "reach": (r_all, "reach_error_cm"), "b": (rmse_b, "value")}
     rows = [
-        (
-            "Scenario A RMSE, DRL-Model (deg)",
-            _mean(a, "DRL", "rmse_deg_mean"),
-            SOURCE["rmse_drl_deg"],
-        ),
-        (
-            "Scenario A RMSE, Human-Avg-Model (deg)",
-            _mean(a, "HumanAvg", "rmse_deg_mean"),
-            SOURCE["rmse_human_avg_deg"],
-        ),
-        (
-            "Target-reaching error, DRL (cm)",
-            _mean(r_all, "DRL", "reach_error_cm"),
-            SOURCE["reach_drl_cm"],
-        ),
-        (
-            "Target-reaching error, Human-Avg (cm)",
-            _mean(r_all, "HumanAvg", "reach_error_cm"),
-            SOURCE["reach_human_avg_cm"],
-        ),
-        (
-            "Scenario B RMSE, Human-Sparse (deg)",
-            _mean(rmse_b, "Sparse", "value"),
-            SOURCE["rmse_sparse_deg"],
-        ),
-        (
-            "Scenario B RMSE, Hybrid (deg)",
-            _mean(rmse_b, "Hybrid", "value"),
-            SOURCE["rmse_hybrid_deg"],
-        ),
+        (label, _mean(frames[where][0], kind, frames[where][1]), SOURCE[key])
+        for label, where, kind, key in (
+            ("Scenario A RMSE, DRL-Model (deg)", "a", "DRL", "rmse_drl_deg"),
+            ("Scenario A RMSE, Human-Avg-Model (deg)", "a", "HumanAvg", "rmse_human_avg_deg"),
+            ("Target-reaching error, DRL (cm)", "reach", "DRL", "reach_drl_cm"),
+            ("Target-reaching error, Human-Avg (cm)", "reach", "HumanAvg", "reach_human_avg_cm"),
+            ("Scenario B RMSE, Human-Sparse (deg)", "b", "Sparse", "rmse_sparse_deg"),
+            ("Scenario B RMSE, Hybrid (deg)", "b", "Hybrid", "rmse_hybrid_deg"),
+        )
     ]
     table = pd.DataFrame(rows, columns=["quantity", "ours", "source"])
     lo, hi = SOURCE["improvement_pct"]

@@ -517,6 +517,11 @@ def read_table(path: str | os.PathLike, name: str) -> pd.DataFrame:
     return validate(df, name, where=str(path))
 
 
+def read_tables(paths: Iterable[str | os.PathLike], name: str) -> pd.DataFrame:
+    """:func:`read_table` of every path (same schema), stacked with a fresh index."""
+    return pd.concat([read_table(p, name) for p in paths], ignore_index=True)
+
+
 def write_text(text: str, path: str | os.PathLike) -> None:
     """Write a text file (CSV, Markdown) atomically."""
     tmp, target = atomic_path(path)

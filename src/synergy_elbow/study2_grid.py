@@ -1,0 +1,37 @@
+"""Study 2's model grid: names, kinds and whom each model is tested on (no torch, so the
+Snakefile can build the DAG from it).
+
+``DRL`` (DRL-Data only), ``HumanAvg_<S>`` (leave S out), ``Sparse_<S>`` and ``Hybrid_<S>``
+(S's scarce data, with and without DRL-Data); see ``docs/study2.md``.
+"""
+
+from collections.abc import Sequence
+
+DRL = "DRL"
+KINDS = ("DRL", "HumanAvg", "Sparse", "Hybrid")
+SCENARIO = {"DRL": "A", "HumanAvg": "A", "Sparse": "B", "Hybrid": "B"}
+
+
+def model_names(subjects: Sequence[str]) -> list[str]:
+    """Every model of the study: DRL, then per subject HumanAvg, Sparse and Hybrid."""
+    return [DRL] + [f"{kind}_{s}" for kind in KINDS[1:] for s in subjects]
+
+
+def parse_model(name: str) -> tuple[str, str]:
+    """``(kind, subject)`` of a model name; the DRL model's subject is ``DRL``."""
+    if name == DRL:
+        return DRL, DRL
+    kind, _, subject = name.partition("_")
+    if kind not in KINDS[1:] or not subject:
+        raise ValueError(f"study2: unknown model name {name!r} (expected e.g. Sparse_S01)")
+    return kind, subject
+
+
+def evaluated_on(name: str, subjects: Sequence[str]) -> list[str]:
+    """Whom a model is tested on: scenario A its held-out subject (DRL: all), B the others."""
+    kind, subject = parse_model(name)
+    if kind == DRL:
+        return list(subjects)
+    if kind == "HumanAvg":
+        return [subject]
+    return [s for s in subjects if s != subject]
