@@ -19,7 +19,7 @@ from realtime_helpers import replay_through
 from synergy_elbow.io import load_recording
 from synergy_elbow.io.export import angles_to_bvh
 from synergy_elbow.models import ModelSpec, build_model
-from synergy_elbow.preprocess import apply_scaling, invert_scaling
+from synergy_elbow.preprocess import apply_scaling, butterworth_lowpass, invert_scaling
 from synergy_elbow.realtime.axis_stream import AxisBvhStream
 from synergy_elbow.realtime.export import (
     build_realtime_module,
@@ -29,6 +29,7 @@ from synergy_elbow.realtime.export import (
     realtime_extra,
     save_realtime_source,
 )
+from synergy_elbow.realtime.live import LiveConfig
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import (
     Frame,
@@ -92,8 +93,13 @@ def exported(tmp_path_factory) -> dict:
     return {"dir": tmp, "net": net.eval(), "syn": syn, "meta": meta, "module": module}
 
 
-def _offline_deg(net, syn: Synergies, movement: np.ndarray) -> np.ndarray:
-    """The offline pipeline: scale, make_windows, predict, reconstruct, back to degrees."""
+def _offline_deg(net, syn: Synergies, movement: np.ndarray, *, causal: bool = True) -> np.ndarray:
+    """The offline pipeline: (the live path's causal low-pass,) scale, make_windows,
+    predict, reconstruct, back to degrees."""
+    if causal:
+        movement = butterworth_lowpass(
+            movement, cutoff_hz=10.0, order=6, fs_hz=120.0, zero_phase=False
+        )
     scaled = apply_scaling(pd.DataFrame(movement, columns=COLUMNS), _scaling())
     X, _, _ = make_windows([scaled[COLUMNS].to_numpy()], None)
     full = syn.reconstruct(predict(net, X))
@@ -101,8 +107,8 @@ def _offline_deg(net, syn: Synergies, movement: np.ndarray) -> np.ndarray:
     return invert_scaling(elbow, _scaling(), columns=["el_x", "el_y"])
 
 
-def _handler(exported) -> FrameHandler:
-    return FrameHandler(Predictor(exported["module"], n_inputs=3, window=10))
+def _handler(exported, **live) -> FrameHandler:
+    return FrameHandler(Predictor(exported["module"], n_inputs=3, window=10), LiveConfig(**live))
 
 
 # --- protocol ----------------------------------------------------------------------------------
@@ -151,13 +157,14 @@ def test_window_equals_make_windows(exported):
         np.testing.assert_array_equal(predictor.window_values().astype(np.float32), X[i])
 
 
-def test_service_outputs_equal_offline_prediction(exported):
+@pytest.mark.parametrize("causal", [True, False])
+def test_service_outputs_equal_offline_prediction(exported, causal):
     movement = _movement(200)
-    handler = _handler(exported)
+    handler = _handler(exported, filter=causal)
     online = np.array(
         [handler.frame(Frame(i, i / 120, tuple(r))).output for i, r in enumerate(movement)]
     )
-    offline = _offline_deg(exported["net"], exported["syn"], movement)
+    offline = _offline_deg(exported["net"], exported["syn"], movement, causal=causal)
     np.testing.assert_allclose(online, offline, atol=1e-4)
 
 
@@ -174,7 +181,7 @@ def test_duplicates_and_old_frames_are_dropped(exported):
 
 
 def test_gap_is_filled_by_interpolation(exported):
-    h = _handler(exported)
+    h = _handler(exported, filter=False)
     a, b = np.zeros(3), np.full(3, 30.0)
     h.frame(Frame(0, 0.0, tuple(a)))
     d = h.frame(Frame(3, 0.025, tuple(b)))

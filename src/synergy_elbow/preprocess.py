@@ -47,7 +47,8 @@ def angle_columns(table: pd.DataFrame) -> list[str]:
 # --- filtering -------------------------------------------------------------------------------
 
 
-def _butter_sos(cutoff_hz: float, order: int, fs_hz: float) -> FloatArray:
+def butter_sos(*, cutoff_hz: float, order: int, fs_hz: float) -> FloatArray:
+    """The Butterworth low-pass design as second-order sections (checked arguments)."""
     if fs_hz <= 0:
         raise PreprocessError(f"butterworth_lowpass: fs_hz must be > 0, got {fs_hz}")
     if not 0 < cutoff_hz < fs_hz / 2:
@@ -74,7 +75,9 @@ def _filter_array(values: FloatArray, sos: FloatArray, zero_phase: bool, what: s
             f"butterworth_lowpass: {what} contains NaN or inf; run check_recording first"
         )
     if not zero_phase:
-        return signal.sosfilt(sos, values, axis=0)
+        zi = signal.sosfilt_zi(sos)
+        zi = zi.reshape(zi.shape + (1,) * (values.ndim - 1)) * values[:1]
+        return signal.sosfilt(sos, values, axis=0, zi=zi)[0]
     padlen = _sosfiltfilt_padlen(sos)
     if values.shape[0] <= padlen:
         raise PreprocessError(
@@ -92,10 +95,11 @@ def butterworth_lowpass(
     ``zero_phase=True`` runs the filter forward and backward (``sosfiltfilt``): no phase lag,
     the magnitude response squared, so the gain at ``cutoff_hz`` is 0.5 (-6 dB) and the
     effective order doubles. ``zero_phase=False`` is the causal filter (``sosfilt``, gain
-    1/sqrt(2) at the cut-off). A DataFrame keeps its index and columns; its ``time_s``
+    1/sqrt(2) at the cut-off), its state initialised to the steady state of the first sample
+    (no start-up transient from rest), as the live path's ``realtime.live.CausalLowpass``. A DataFrame keeps its index and columns; its ``time_s``
     column passes through and every other column (numeric) is filtered.
     """
-    sos = _butter_sos(cutoff_hz, order, fs_hz)
+    sos = butter_sos(cutoff_hz=cutoff_hz, order=order, fs_hz=fs_hz)
     if isinstance(data, pd.DataFrame):
         cols = [c for c in data.columns if c != TIME]
         bad = [c for c in cols if not pd.api.types.is_numeric_dtype(data[c])]

@@ -47,9 +47,38 @@ def _serve(args: argparse.Namespace) -> None:
         joints=joints,
         threads=args.threads,
         cpu=args.cpu,
+        live=_live_overrides(args),
     )
     summary = serve(cfg)
     print(json.dumps(summary), file=sys.stderr)
+
+
+def _live_overrides(args: argparse.Namespace) -> dict:
+    """The live rules given on the command line (the model's stored ones otherwise)."""
+    rom = {}
+    for name in ("el_x", "el_y"):
+        value = getattr(args, f"rom_{name}")
+        if value is not None:
+            rom[name] = value
+    given = {
+        "filter": False if args.no_filter else None,
+        "input_bound_deg": args.input_bound_deg,
+        "max_jump": args.max_jump,
+        "resync_frames": args.resync_frames,
+        "unsure_sd_deg": args.unsure_sd_deg,
+    }
+    if rom:
+        given["rom_deg"] = rom
+    return {k: v for k, v in given.items() if v is not None}
+
+
+def _range(text: str) -> tuple[float, float]:
+    """``LO,HI`` degrees."""
+    lo, sep, hi = text.partition(",")
+    try:
+        return float(lo), float(hi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO,HI in degrees, got {text!r}") from None
 
 
 def _replay(args: argparse.Namespace) -> None:
@@ -85,6 +114,15 @@ def parser() -> argparse.ArgumentParser:
     sv.add_argument("--head-joint", default="Head", help="'none' for a skeleton without head")
     sv.add_argument("--threads", type=int, default=1)
     sv.add_argument("--cpu", type=int, help="pin the service to this CPU core")
+    sv.add_argument(
+        "--no-filter", action="store_true", help="feed raw frames (no causal low-pass)"
+    )
+    sv.add_argument("--input-bound-deg", type=float, help="physiological input bound (360)")
+    sv.add_argument("--rom-el-x", type=_range, help="el_x range of motion LO,HI (-80,80)")
+    sv.add_argument("--rom-el-y", type=_range, help="el_y range of motion LO,HI (0,150)")
+    sv.add_argument("--max-jump", type=int, help="largest seq step taken as the stream (120)")
+    sv.add_argument("--resync-frames", type=int, help="frames that confirm a new numbering (3)")
+    sv.add_argument("--unsure-sd-deg", type=float, help="ensemble spread above which: unsure")
     sv.set_defaults(func=_serve)
     rp = sub.add_parser("replay", help="stream a recording at its true rate")
     rp.add_argument("recording", type=Path)

@@ -198,16 +198,26 @@ def quantize_int8(net: nn.Module) -> nn.Module:
         )
 
 
-def export_torchscript(
-    model_path: str | os.PathLike, out_path: str | os.PathLike, *, quantize: bool = False
-) -> dict:
-    """Export a ``save_model`` file to a self-contained TorchScript file; returns its metadata.
+class EnsembleModel(nn.Module):
+    """K exported models of one input set: ``forward`` the mean elbow angles (deg),
+    ``members`` every member's (batch, K, n_elbow), from which the service takes the spread."""
 
-    The module is scripted (``torch.jit.script``); the metadata goes into ``realtime.json``
-    inside the archive. Written atomically (temporary file + ``os.replace``). ``quantize``:
-    int8 dynamic quantisation (:func:`quantize_int8`); off by default, so that the export
-    predicts what the offline evaluation scored.
-    """
+    def __init__(self, nets: Sequence[RealtimeModel]) -> None:
+        super().__init__()
+        self.nets = nn.ModuleList(nets)
+
+    @torch.jit.export
+    def members(self, x_deg: torch.Tensor) -> torch.Tensor:
+        outs: list[torch.Tensor] = []
+        for net in self.nets:
+            outs.append(net(x_deg))
+        return torch.stack(outs, dim=1)
+
+    def forward(self, x_deg: torch.Tensor) -> torch.Tensor:
+        return self.members(x_deg).mean(dim=1)
+
+
+def _realtime_of(model_path: str | os.PathLike, quantize: bool) -> tuple[RealtimeModel, dict]:
     net, spec, extra = load_model(model_path)
     if quantize:
         net = quantize_int8(net)
@@ -228,8 +238,52 @@ def export_torchscript(
         "source": str(model_path),
         "synergy": "synergies" in extra,
         "quantized": "int8-dynamic" if quantize else None,
+        "trained_on": str(extra.get("input_filter", "zero_phase")),
+        "members": 1,
     }
+    return module, meta
+
+
+def export_torchscript(
+    model_path: str | os.PathLike,
+    out_path: str | os.PathLike,
+    *,
+    quantize: bool = False,
+    live: Mapping[str, Any] | None = None,
+) -> dict:
+    """Export a ``save_model`` file to a self-contained TorchScript file; returns its metadata.
+
+    The module is scripted (``torch.jit.script``); the metadata goes into ``realtime.json``
+    inside the archive. Written atomically (temporary file + ``os.replace``). ``quantize``:
+    int8 dynamic quantisation (:func:`quantize_int8`); off by default, so that the export
+    predicts what the offline evaluation scored. ``live``: the live path's rules stored with
+    the model (``live.LiveConfig`` fields: the filter design, range of motion, unsure
+    threshold), which the service applies unless told otherwise.
+    """
+    module, meta = _realtime_of(model_path, quantize)
+    meta["live"] = dict(live or {})
     save_scripted(module, out_path, meta)
+    return meta
+
+
+def export_ensemble(
+    model_paths: Sequence[str | os.PathLike],
+    out_path: str | os.PathLike,
+    *,
+    quantize: bool = False,
+    live: Mapping[str, Any] | None = None,
+) -> dict:
+    """Export K model files of the same inputs and window as one :class:`EnsembleModel`."""
+    if len(model_paths) < 2:
+        raise ValueError("export_ensemble: needs at least 2 model files")
+    parts = [_realtime_of(p, quantize) for p in model_paths]
+    first = parts[0][1]
+    for path, (_, meta) in zip(model_paths, parts, strict=True):
+        if (meta["columns"], meta["window"]) != (first["columns"], first["window"]):
+            raise ValueError(f"export_ensemble: {path} has other columns or window than the first")
+    meta = {**first, "source": [str(p) for p in model_paths], "members": len(parts)}
+    meta["live"] = dict(live or {})
+    save_scripted(EnsembleModel([m for m, _ in parts]), out_path, meta)
     return meta
 
 
@@ -242,7 +296,7 @@ def _no_jit_deprecation() -> Iterator[None]:
         yield
 
 
-def save_scripted(module: RealtimeModel, out_path: str | os.PathLike, meta: Mapping) -> None:
+def save_scripted(module: nn.Module, out_path: str | os.PathLike, meta: Mapping) -> None:
     """Script ``module`` and write it with ``meta`` as ``realtime.json``, atomically."""
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)

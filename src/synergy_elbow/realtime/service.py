@@ -11,15 +11,18 @@ stop flag that the loop sees within ``poll_s``; the log is flushed and a JSON su
 import gc
 import json
 import logging
+import math
 import os
 import signal
 import socket
+import struct
 import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Mapping
 from typing import IO, Literal
 
 import numpy as np
@@ -28,9 +31,11 @@ import torch
 from synergy_elbow.io.skeleton import JointNames
 from synergy_elbow.realtime.axis_stream import AxisBvhStream
 from synergy_elbow.realtime.export import load_realtime
+from synergy_elbow.realtime.live import LiveConfig, live_config
 from synergy_elbow.realtime.predictor import Decision, FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import (
     MAX_DATAGRAM,
+    MAX_FRAME_BYTES,
     Frame,
     FrameError,
     format_output,
@@ -43,6 +48,9 @@ InputFormat = Literal["text", "axis"]
 WARMUP_FRAMES = 50
 """Predictions run before serving: TorchScript's profiling executor optimises the graph on
 the first calls, which would otherwise land on the first real frames."""
+SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
+"""Linux: ask for the count of datagrams the kernel dropped on this socket (full buffer) as
+ancillary data with every datagram (socket(7)); 40 where Python does not name it."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +83,8 @@ class ServiceConfig:
     """Socket timeout: how soon a stop request is seen when no frame arrives."""
     flush_s: float = 1.0
     """Flush the log at least this often (seconds)."""
+    live: Mapping[str, object] = field(default_factory=dict)
+    """Overrides of the model's live rules (``live.LiveConfig`` fields, e.g. ``filter``)."""
 
 
 class FrameLog:
@@ -89,8 +99,9 @@ class FrameLog:
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(path, "w", buffering=1 << 16)  # noqa: SIM115 (closed in close())
-            head = ["seq", "t_s", "recv_s", "send_s", "status", "sent", *columns, *outputs, "note"]
-            self._fh.write(",".join(head) + "\n")
+            spread = [f"sd_{o}" for o in outputs]
+            head = ["seq", "t_s", "recv_s", "send_s", "status", "sent", *columns, *outputs]
+            self._fh.write(",".join([*head, *spread, "note"]) + "\n")
         self._last_flush = time.perf_counter()
 
     def write(self, d: Decision, t: float | None, values, recv: float, send: float | None) -> None:
@@ -98,6 +109,7 @@ class FrameLog:
             return
         ins = [repr(float(v)) for v in values] if values is not None else [""] * self.n_in
         outs = [f"{v:.6f}" for v in d.output] if d.output is not None else [""] * self.n_out
+        sds = [f"{v:.6f}" for v in d.spread] if d.spread is not None else [""] * self.n_out
         row = [
             "" if d.seq is None else str(d.seq),
             "" if t is None else repr(t),
@@ -107,6 +119,7 @@ class FrameLog:
             d.sent,
             *ins,
             *outs,
+            *sds,
             '"' + d.note.replace('"', "'") + '"' if d.note else "",
         ]
         self._fh.write(",".join(row) + "\n")
@@ -125,14 +138,55 @@ class FrameLog:
             self._fh = None
 
 
+class LatencyHistogram:
+    """Streaming latency quantiles in bounded memory: log-spaced bins 1 % wide from 1 µs to
+    100 s (1,852 counters), so a quantile is within 1 % of the exact one however long the
+    service runs; count, mean and max are exact."""
+
+    LOW_S = 1e-6
+    STEP = math.log(1.01)
+    BINS = int(math.ceil(math.log(100.0 / 1e-6) / math.log(1.01))) + 1
+
+    def __init__(self) -> None:
+        self.counts = np.zeros(self.BINS, dtype=np.int64)
+        self.n = 0
+        self.total_s = 0.0
+        self.max_s = 0.0
+
+    def add(self, seconds: float) -> None:
+        k = int(math.log(max(seconds, self.LOW_S) / self.LOW_S) / self.STEP)
+        self.counts[min(k, self.BINS - 1)] += 1
+        self.n += 1
+        self.total_s += seconds
+        self.max_s = max(self.max_s, seconds)
+
+    def quantile(self, q: float) -> float | None:
+        """The q-quantile (0..1), seconds: the geometric centre of its bin."""
+        if self.n == 0:
+            return None
+        k = int(np.searchsorted(np.cumsum(self.counts), q * self.n, side="left"))
+        return min(self.LOW_S * math.exp((k + 0.5) * self.STEP), self.max_s)
+
+    def summary(self) -> dict:
+        ms = {p: self.quantile(q) for p, q in (("median", 0.5), ("p99", 0.99), ("p999", 0.999))}
+        return {
+            **{f"latency_{p}_ms": None if v is None else v * 1e3 for p, v in ms.items()},
+            "latency_max_ms": self.max_s * 1e3 if self.n else None,
+            "latency_mean_ms": self.total_s / self.n * 1e3 if self.n else None,
+        }
+
+
 @dataclass
 class Stats:
-    """Counters and latencies of one run."""
+    """Counters and latencies of one run (memory bounded: no per-frame lists)."""
 
-    latencies_s: list[float] = field(default_factory=list)
+    latency: LatencyHistogram = field(default_factory=LatencyHistogram)
     statuses: Counter = field(default_factory=Counter)
     sent: Counter = field(default_factory=Counter)
     datagrams: int = 0
+    clamped: int = 0
+    kernel_drops: int | None = None
+    """Datagrams the kernel dropped for a full receive buffer (SO_RXQ_OVFL; None: unknown)."""
     first_cpu_s: float | None = None
     first_wall_s: float | None = None
     last_cpu_s: float = 0.0
@@ -145,19 +199,16 @@ class Stats:
         self.last_cpu_s, self.last_wall_s = now_cpu, now_wall
 
     def summary(self) -> dict:
-        lat = np.asarray(self.latencies_s) * 1e3
         first_wall = self.last_wall_s if self.first_wall_s is None else self.first_wall_s
         first_cpu = self.last_cpu_s if self.first_cpu_s is None else self.first_cpu_s
         wall, cpu = self.last_wall_s - first_wall, self.last_cpu_s - first_cpu
-        pct = {p: float(np.percentile(lat, p)) if len(lat) else None for p in (50, 99)}
         return {
             "datagrams": self.datagrams,
+            "kernel_drops": self.kernel_drops,
             "statuses": dict(self.statuses),
             "sent": dict(self.sent),
-            "latency_median_ms": pct[50],
-            "latency_p99_ms": pct[99],
-            "latency_max_ms": float(lat.max()) if len(lat) else None,
-            "latency_mean_ms": float(lat.mean()) if len(lat) else None,
+            "clamped": self.clamped,
+            **self.latency.summary(),
             "stream_wall_s": wall,
             "stream_cpu_s": cpu,
             "cpu_percent_of_one_core": 100.0 * cpu / wall if wall > 0 else None,
@@ -174,8 +225,16 @@ class Service:
             os.sched_setaffinity(0, {cfg.cpu})
         module, self.meta = load_realtime(cfg.model)
         self.columns = list(self.meta["columns"])
-        self.predictor = Predictor(module, n_inputs=len(self.columns), window=self.meta["window"])
-        self.handler = FrameHandler(self.predictor)
+        self.live: LiveConfig = live_config(self.meta, **cfg.live)
+        self.predictor = Predictor(
+            module,
+            n_inputs=len(self.columns),
+            window=self.meta["window"],
+            members=int(self.meta.get("members", 1)),
+        )
+        self.handler = FrameHandler(
+            self.predictor, self.live, outputs=tuple(self.meta.get("outputs", ("el_x", "el_y")))
+        )
         self.axis = None
         if cfg.input_format == "axis":
             if cfg.reference_bvh is None:
@@ -193,14 +252,18 @@ class Service:
         for _ in range(WARMUP_FRAMES):
             self.predictor.push(rng.uniform(-30, 30, len(self.columns)))
             self.predictor.predict()
-        self.predictor.reset()
+        self.handler.reset()
 
     # --- sources: (datagram bytes, receive time) or None on a poll timeout -------------------
 
     def _udp(self, sock: socket.socket) -> Iterator[tuple[bytes, float] | None]:
+        ancillary = socket.CMSG_SPACE(4)
+        # text frames: one byte over the limit, so a longer datagram arrives truncated and is
+        # seen as too long; Axis Neuron's BVH frames are long by nature
+        size = MAX_FRAME_BYTES + 1 if self.axis is None else MAX_DATAGRAM
         while not self.stop.is_set():
             try:
-                data = sock.recv(MAX_DATAGRAM)
+                data, anc, _, _ = sock.recvmsg(size, ancillary)
             except TimeoutError:
                 yield None
                 continue
@@ -210,7 +273,11 @@ class Service:
                 _LOG.warning("udp receive failed: %s", err)
                 self.stop.wait(self.cfg.poll_s)
                 continue
-            yield data, time.perf_counter()
+            recv = time.perf_counter()
+            for level, kind, value in anc:
+                if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= 4:
+                    self.stats.kernel_drops = struct.unpack("=I", value[:4])[0]
+            yield data, recv
 
     def _tcp(self, address: Address) -> Iterator[tuple[bytes, float] | None]:
         while not self.stop.is_set():
@@ -278,13 +345,15 @@ class Service:
         if d.output is None:
             return None
         try:  # t is 0.0 when a bad frame's time stamp was unreadable
-            out.sendto(format_output(d.seq, t or 0.0, d.output, d.sent), self.cfg.send_to)
+            packet = format_output(d.seq, t or 0.0, d.output, d.sent, d.spread)
+            out.sendto(packet, self.cfg.send_to)
         except OSError as err:
             d.note, d.sent = f"send failed: {err}", ""
             return None
         send = time.perf_counter()
-        self.stats.latencies_s.append(send - recv)
+        self.stats.latency.add(send - recv)
         self.stats.sent[d.sent] += 1
+        self.stats.clamped += d.clamped
         return send
 
     def handle(self, data: bytes, recv: float, out: socket.socket) -> None:
@@ -314,6 +383,11 @@ class Service:
                 source = self._tcp(cfg.axis_tcp)
             else:
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+                try:
+                    sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+                    self.stats.kernel_drops = 0
+                except OSError:  # not Linux: drops stay unknown (None in the summary)
+                    _LOG.warning("SO_RXQ_OVFL not supported: kernel drops are not counted")
                 sock.bind(cfg.listen)
                 self.address = sock.getsockname()
                 sock.settimeout(cfg.poll_s)
@@ -334,7 +408,8 @@ class Service:
         return self._write_summary()
 
     def _write_summary(self) -> dict:
-        summary = {"model": str(self.cfg.model), **self.stats.summary()}
+        live = {k: getattr(self.live, k) for k in ("filter", "cutoff_hz", "order", "fs_hz")}
+        summary = {"model": str(self.cfg.model), "live": live, **self.stats.summary()}
         if self.cfg.summary is not None:
             self.cfg.summary.parent.mkdir(parents=True, exist_ok=True)
             self.cfg.summary.write_text(json.dumps(summary, indent=2))

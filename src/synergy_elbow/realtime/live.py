@@ -1,0 +1,134 @@
+"""What the live path does to a frame before the network sees it, and what it may send.
+
+The models learn from low-passed angles (SPEC §4), so the live path low-passes every input
+channel too, but causally: a frame's filtered value depends only on it and the frames before
+it (:class:`CausalLowpass`, the same Butterworth design as ``preprocess.butterworth_lowpass``,
+its state carried frame to frame). :class:`LiveConfig` holds every rule the service applies
+(filter, physiological input bound, the elbow's range of motion, sequence-jump limits, the
+ensemble's ``unsure`` threshold); :func:`live_config` builds it from an exported model's
+metadata, so the service and the offline replay (``realtime.simulate``) agree by construction.
+"""
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from synergy_elbow.preprocess import butter_sos
+
+FloatArray = NDArray[np.float64]
+DEFAULT_ROM_DEG = {"el_x": (-80.0, 80.0), "el_y": (0.0, 150.0)}
+"""AAOS normal ranges of motion: supination/pronation 80°, flexion 0-150° (the study-2 arm's
+``ArmConfig.range_deg`` and the cohort's pronation limits use the same)."""
+
+
+@dataclass(frozen=True)
+class LiveConfig:
+    """The live path's frame rules (docs/realtime.md, "Bad frames"); units in the names."""
+
+    filter: bool = True
+    """Low-pass every input channel causally before the window (off: raw frames)."""
+    cutoff_hz: float = 10.0
+    """Butterworth cut-off (the model's training filter, SPEC §4: 10 Hz)."""
+    order: int = 6
+    """Butterworth design order (SPEC §4: 6)."""
+    fs_hz: float = 120.0
+    """Frame rate the filter is designed for (SPEC §2: 120 Hz)."""
+    input_bound_deg: float = 360.0
+    """An input angle beyond ±this is a bad frame (``out_of_range``)."""
+    rom_deg: Mapping[str, tuple[float, float]] = field(default_factory=lambda: DEFAULT_ROM_DEG)
+    """Outputs are clamped to these ranges of motion before they are sent."""
+    max_jump: int = 120
+    """A ``seq`` more than this ahead of the last one is a stray (``seq_jump``): 1 s of frames."""
+    resync_frames: int = 3
+    """This many consecutive frames of a new numbering (after a jump) restart the stream."""
+    unsure_sd_deg: float = math.inf
+    """Ensemble spread (SD across members, either DOF) above which the answer is ``unsure``."""
+
+    def __post_init__(self) -> None:
+        if not self.input_bound_deg > 0:
+            raise ValueError(f"LiveConfig: input_bound_deg must be > 0, got {self.input_bound_deg}")
+        if self.max_jump < 1 or self.resync_frames < 1:
+            raise ValueError("LiveConfig: max_jump and resync_frames must be >= 1")
+        for name, (lo, hi) in self.rom_deg.items():
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"LiveConfig: rom_deg[{name!r}] must be finite lo < hi")
+        if not self.unsure_sd_deg > 0:
+            raise ValueError("LiveConfig: unsure_sd_deg must be > 0")
+
+    def rom(self, outputs: list[str]) -> tuple[FloatArray, FloatArray]:
+        """Lower and upper range-of-motion bounds of ``outputs`` (±inf where none is set)."""
+        lo = np.array([self.rom_deg.get(o, (-math.inf, math.inf))[0] for o in outputs])
+        hi = np.array([self.rom_deg.get(o, (-math.inf, math.inf))[1] for o in outputs])
+        return lo, hi
+
+
+def live_config(meta: Mapping, **overrides: object) -> LiveConfig:
+    """The rules for an exported model: its ``live`` metadata (filter design, ROM, the
+    unsure threshold; ``export.live_meta``), then ``overrides`` (None values ignored)."""
+    stored = dict(meta.get("live", {}))
+    if "rom_deg" in stored:
+        stored["rom_deg"] = {k: tuple(v) for k, v in stored["rom_deg"].items()}
+    cfg = LiveConfig(**stored)
+    given = {k: v for k, v in overrides.items() if v is not None}
+    if "rom_deg" in given:  # a range given for one output keeps the other's
+        given["rom_deg"] = {**cfg.rom_deg, **dict(given["rom_deg"])}
+    return replace(cfg, **given) if given else cfg
+
+
+class CausalLowpass:
+    """Butterworth low-pass of a frame stream, one frame at a time (transposed direct form II
+    per second-order section, as ``scipy.signal.sosfilt``; tested equal to it).
+
+    The state is initialised from the first frame as the steady state of a constant input
+    (``scipy.signal.sosfilt_zi`` x the frame), so a stream that starts at rest has no
+    transient. Written out in numpy because ``sosfilt`` costs about 140 µs a call on one
+    frame here, a tenth of the latency budget (docs/realtime.md).
+    """
+
+    def __init__(self, *, cutoff_hz: float, order: int, fs_hz: float, n_channels: int) -> None:
+        from scipy.signal import sosfilt_zi
+
+        self.sos = butter_sos(cutoff_hz=cutoff_hz, order=order, fs_hz=fs_hz)
+        self._b = [tuple(float(v) for v in s[:3]) for s in self.sos]
+        self._a = [tuple(float(v) for v in s[4:]) for s in self.sos]
+        self._zi_unit = sosfilt_zi(self.sos)  # (sections, 2)
+        self.n_channels = n_channels
+        self._z = np.zeros((len(self.sos), 2, n_channels))
+        self.started = False
+
+    def reset(self) -> None:
+        """Forget the stream: the next frame initialises the state again."""
+        self.started = False
+
+    def step(self, x: FloatArray) -> FloatArray:
+        """Filter one frame (n_channels,); returns the filtered frame (a new array)."""
+        x = np.asarray(x, dtype=np.float64)
+        if not self.started:
+            self._z[:] = self._zi_unit[:, :, None] * x[None, None, :]
+            self.started = True
+        z = self._z
+        y = x
+        for k, ((b0, b1, b2), (a1, a2)) in enumerate(zip(self._b, self._a, strict=True)):
+            out = b0 * y + z[k, 0]
+            z[k, 0] = b1 * y - a1 * out + z[k, 1]
+            z[k, 1] = b2 * y - a2 * out
+            y = out
+        return y
+
+    def run(self, values: FloatArray) -> FloatArray:
+        """Filter a block (frames x n_channels) frame by frame, continuing the state."""
+        values = np.asarray(values, dtype=np.float64)
+        return np.array([self.step(v) for v in values]).reshape(values.shape)
+
+
+def group_delay_ms(*, cutoff_hz: float, order: int, fs_hz: float, at_hz: float) -> float:
+    """The causal filter's group delay at ``at_hz``, ms (``scipy.signal.group_delay`` of the
+    cascaded sections)."""
+    from scipy.signal import group_delay, sos2tf
+
+    b, a = sos2tf(butter_sos(cutoff_hz=cutoff_hz, order=order, fs_hz=fs_hz))
+    _, gd = group_delay((b, a), w=[at_hz], fs=fs_hz)
+    return float(gd[0]) / fs_hz * 1e3
