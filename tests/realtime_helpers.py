@@ -36,7 +36,21 @@ def udp_service(
 
 
 def replay_through(model: Path, frames: np.ndarray, *, log: Path | None = None) -> list:
-    """Replay ``frames`` at 120 Hz through a fresh service; the parsed answers, in order."""
+    """Replay ``frames`` at 120 Hz through a fresh service; the parsed answers, in order
+    (read while the replay runs: a socket's default buffer holds about 250 answers)."""
     with udp_service(model, log=log) as (service, sink):
-        stats = replay(frames, service.address, rate_hz=120.0)
-        return [parse_output(sink.recv(256)) for _ in range(stats.frames)]
+        answers: list = []
+        sink.settimeout(1.0)
+
+        def receive() -> None:
+            while True:
+                try:
+                    answers.append(parse_output(sink.recv(256)))
+                except TimeoutError:
+                    return
+
+        reader = threading.Thread(target=receive)
+        reader.start()
+        replay(frames, service.address, rate_hz=120.0)
+        reader.join()
+        return answers

@@ -402,10 +402,20 @@ class Service:
                     self.handle(item[0], item[1], out)
                 self.log.maybe_flush()
         finally:
+            self._final_drops(sock)
             sock.close()
             out.close()
             self.log.close()
         return self._write_summary()
+
+    def _final_drops(self, sock: socket.socket) -> None:
+        """The drop count at shutdown: a datagram carries the count as of its own arrival,
+        so drops after the last one are read from /proc/net/udp (Linux) instead."""
+        if self.stats.kernel_drops is None or sock.fileno() < 0:
+            return
+        found = proc_udp_drops(os.fstat(sock.fileno()).st_ino)
+        if found is not None:
+            self.stats.kernel_drops = max(self.stats.kernel_drops, found)
 
     def _write_summary(self) -> dict:
         live = {k: getattr(self.live, k) for k in ("filter", "cutoff_hz", "order", "fs_hz")}
@@ -414,6 +424,19 @@ class Service:
             self.cfg.summary.parent.mkdir(parents=True, exist_ok=True)
             self.cfg.summary.write_text(json.dumps(summary, indent=2))
         return summary
+
+
+def proc_udp_drops(inode: int, path: str = "/proc/net/udp") -> int | None:
+    """The kernel's drop counter of the UDP socket with this inode (None: not found)."""
+    try:
+        lines = Path(path).read_text().splitlines()[1:]
+    except OSError:
+        return None
+    for line in lines:
+        fields = line.split()
+        if len(fields) >= 13 and fields[9] == str(inode):
+            return int(fields[12])
+    return None
 
 
 def install_signal_handlers(stop: threading.Event) -> None:

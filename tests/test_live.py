@@ -1,0 +1,380 @@
+"""The live path as a controller's input: causal filter, the offline replay of the service,
+bad frames that must never reach a motor, the ensemble spread, and a loopback fuzz."""
+
+import socket
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from realtime_helpers import udp_service
+from scipy import signal
+
+from synergy_elbow.models import ModelSpec, build_model
+from synergy_elbow.preprocess import butterworth_lowpass
+from synergy_elbow.realtime.export import (
+    export_ensemble,
+    export_torchscript,
+    load_realtime,
+    realtime_extra,
+    save_realtime_source,
+)
+from synergy_elbow.realtime.live import CausalLowpass, LiveConfig, group_delay_ms, live_config
+from synergy_elbow.realtime.predictor import FrameHandler, Predictor
+from synergy_elbow.realtime.protocol import (
+    Frame,
+    FrameError,
+    format_frame,
+    parse_frame,
+    parse_output,
+)
+from synergy_elbow.realtime.service import LatencyHistogram
+from synergy_elbow.realtime.simulate import stream_recording
+
+COLUMNS = ["sh_x", "sh_y", "sh_z"]
+DOFS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
+SPEC = ModelSpec(
+    kind="cnn_lstm", n_inputs=3, n_outputs=2, conv_channels=8, kernel_size=3, lstm_hidden=16
+)
+
+
+def _source(path, seed: int) -> None:
+    scaling = pd.DataFrame(
+        {
+            "column": DOFS,
+            "center_deg": [5.0, 40.0, 20.0, 0.0, 60.0],
+            "half_range_deg": [30.0, 60.0, 40.0, 45.0, 70.0],
+        }
+    )
+    W, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(5, 2)))
+    extra = realtime_extra(COLUMNS, scaling, synergy_dofs=DOFS, synergy_W=W)
+    save_realtime_source(path, build_model(SPEC, seed=seed), SPEC, extra)
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory) -> dict:
+    tmp = tmp_path_factory.mktemp("live")
+    for seed in range(3):
+        _source(tmp / f"m{seed}.pt", seed)
+    export_torchscript(tmp / "m0.pt", tmp / "single.ts")
+    export_ensemble([tmp / f"m{s}.pt" for s in range(3)], tmp / "ensemble.ts")
+    return {"dir": tmp, "single": tmp / "single.ts", "ensemble": tmp / "ensemble.ts"}
+
+
+def _reach(n: int = 600, seed: int = 0) -> np.ndarray:
+    """A rest, a reach and a return, with 20 Hz noise on top (deg)."""
+    t = np.arange(n) / 120.0
+    s = np.clip((t - 1.0) / 2.0, 0, 1)
+    smooth = 10 * s**3 - 15 * s**4 + 6 * s**5
+    base = np.array([5.0, 30.0, 20.0]) + np.outer(smooth, [15.0, 50.0, 25.0])
+    noise = np.random.default_rng(seed).normal(0, 1.0, (n, 3))
+    return base + noise + 5.0 * np.sin(2 * np.pi * 20 * t)[:, None]
+
+
+def _handler(path, **live) -> FrameHandler:
+    module, meta = load_realtime(path)
+    cfg = live_config(meta, **live)
+    predictor = Predictor(module, n_inputs=3, window=10, members=int(meta["members"]))
+    return FrameHandler(predictor, cfg)
+
+
+def _feed(handler: FrameHandler, datagrams):
+    out = []
+    for data in datagrams:
+        try:
+            out.append(handler.frame(parse_frame(data, 3)))
+        except FrameError as err:
+            out.append(handler.error(err))
+    return out
+
+
+# --- the causal filter -------------------------------------------------------------------------
+
+
+def test_causal_lowpass_equals_scipy_sosfilt_from_the_steady_state():
+    x = _reach(400)
+    lp = CausalLowpass(cutoff_hz=10.0, order=6, fs_hz=120.0, n_channels=3)
+    ours = lp.run(x)
+    zi = signal.sosfilt_zi(lp.sos)[:, :, None] * x[0][None, None, :]
+    ref = signal.sosfilt(lp.sos, x, axis=0, zi=zi)[0]
+    np.testing.assert_allclose(ours, ref, atol=1e-9)
+    block = butterworth_lowpass(x, cutoff_hz=10.0, order=6, fs_hz=120.0, zero_phase=False)
+    np.testing.assert_allclose(ours, block, atol=1e-9)
+
+
+def test_causal_lowpass_starts_at_rest_without_transient():
+    lp = CausalLowpass(cutoff_hz=10.0, order=6, fs_hz=120.0, n_channels=3)
+    rest = np.array([12.0, -40.0, 95.0])
+    out = lp.run(np.tile(rest, (240, 1)))
+    np.testing.assert_allclose(out, np.tile(rest, (240, 1)), atol=1e-9)
+
+
+def test_causal_lowpass_gain_at_cutoff_and_delay():
+    fs, n = 120.0, 4800
+    t = np.arange(n) / fs
+    lp = CausalLowpass(cutoff_hz=10.0, order=6, fs_hz=fs, n_channels=1)
+    for f, expected in ((10.0, 1 / np.sqrt(2)), (1.0, 1.0), (30.0, 0.0)):
+        lp.reset()
+        y = lp.run(np.sin(2 * np.pi * f * t)[:, None])[n // 2 :, 0]
+        assert np.sqrt(2) * y.std() == pytest.approx(expected, abs=0.01)
+    # a 1 Hz sine comes out shifted by the group delay (tens of ms), unchanged in amplitude
+    delay = group_delay_ms(cutoff_hz=10.0, order=6, fs_hz=fs, at_hz=1.0)
+    assert 30 < delay < 100
+    lp.reset()
+    y = lp.run(np.sin(2 * np.pi * 1.0 * t)[:, None])[:, 0]
+    shifted = np.sin(2 * np.pi * 1.0 * (t - delay / 1e3))
+    assert np.abs(y[n // 2 :] - shifted[n // 2 :]).max() < 0.01
+
+
+def test_filter_removes_high_frequency_noise_from_the_prediction(models):
+    clean = _reach(600)
+    noisy = clean + 5.0 * np.sin(2 * np.pi * 20 * np.arange(600) / 120.0)[:, None]
+    module, meta = load_realtime(models["single"])
+    moved = {}
+    for on in (True, False):
+        cfg = live_config(meta, filter=on)
+        a = stream_recording(module, meta, clean, cfg=cfg)[["el_x", "el_y"]].to_numpy()
+        b = stream_recording(module, meta, noisy, cfg=cfg)[["el_x", "el_y"]].to_numpy()
+        moved[on] = float(np.sqrt(np.mean((a - b) ** 2)))
+    assert moved[True] < 0.1 * moved[False]
+
+
+# --- the offline replay is the service ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("which", ["single", "ensemble"])
+def test_service_answers_equal_the_offline_stream(models, which):
+    from realtime_helpers import replay_through
+
+    frames = _reach(360)
+    frames[100, 1] = np.nan  # a bad frame: held
+    module, meta = load_realtime(models[which])
+    offline = stream_recording(module, meta, frames, cfg=live_config(meta))
+    received = replay_through(models[which], frames)
+    assert [r.seq for r in received] == offline["frame"][offline["sent"] != ""].tolist()
+    sent = offline[offline["sent"] != ""]
+    assert [r.status for r in received] == sent["sent"].tolist()
+    np.testing.assert_allclose([r.values for r in received], sent[["el_x", "el_y"]], atol=1e-4)
+    np.testing.assert_allclose(
+        [r.spread for r in received], sent[["sd_el_x", "sd_el_y"]], atol=1e-4
+    )
+    if which == "ensemble":
+        assert (sent["sd_el_x"] > 0).all()
+
+
+def test_offline_stream_matches_the_per_frame_handler(models):
+    frames = _reach(200)
+    frames[50:53] = np.nan
+    module, meta = load_realtime(models["ensemble"])
+    table = stream_recording(module, meta, frames, cfg=live_config(meta))
+    handler = _handler(models["ensemble"])
+    decisions = _feed(handler, [format_frame(i, i / 120, r) for i, r in enumerate(frames)])
+    assert table["status"].tolist() == [d.status for d in decisions]
+    got = np.array([d.output for d in decisions if d.output is not None])
+    np.testing.assert_allclose(got, table.dropna(subset=["el_x"])[["el_x", "el_y"]], atol=1e-5)
+
+
+# --- never lie to the controller ---------------------------------------------------------------
+
+
+def test_huge_value_is_out_of_range_and_never_reaches_the_output(models):
+    h = _handler(models["single"])
+    first = _feed(h, [b"0 0.0 1 0.01 1e308"])[0]
+    assert (first.status, first.output) == ("out_of_range", None)  # nothing to hold yet
+    ok = _feed(h, [b"1 0.01 1 2 3"])[0]
+    after = _feed(h, [b"2 0.02 1 0.01 1e308", b"3 0.03 -400 2 3"])
+    assert [d.status for d in after] == ["out_of_range", "out_of_range"]
+    assert all(d.sent == "held" and np.array_equal(d.output, ok.output) for d in after)
+    nxt = _feed(h, [f"{i} 0.0 1 2 3".encode() for i in range(4, 20)])
+    assert all(d.sent == "ok" and np.isfinite(d.output).all() for d in nxt)
+
+
+def test_outputs_are_clamped_to_the_range_of_motion(models):
+    h = _handler(models["single"], rom_deg={"el_x": (-1.0, 1.0), "el_y": (70.0, 71.0)})
+    for d in _feed(h, [format_frame(i, 0.0, r) for i, r in enumerate(_reach(60))]):
+        assert -1.0 <= d.output[0] <= 1.0 and 70.0 <= d.output[1] <= 71.0
+        assert d.clamped
+
+
+def test_non_finite_model_output_is_held_not_sent(models):
+    h = _handler(models["single"])
+    good = _feed(h, [b"0 0.0 1 2 3"])[0]
+    h.predictor.module = lambda x: x[:, -1, :2] * float("nan")
+    bad = _feed(h, [b"1 0.0 1 2 3"])[0]
+    assert (bad.status, bad.sent) == ("bad_output", "held")
+    np.testing.assert_array_equal(bad.output, good.output)
+
+
+def test_a_stray_sequence_number_is_ignored(models):
+    h = _handler(models["single"])
+    rows = _reach(60)
+    before = _feed(h, [format_frame(i, 0.0, rows[i]) for i in range(20)])
+    stray = _feed(h, [format_frame(10**12, 0.0, rows[20])])[0]
+    assert (stray.status, stray.output) == ("seq_jump", None)
+    after = _feed(h, [format_frame(i, 0.0, rows[i]) for i in range(20, 60)])
+    assert [d.status for d in after] == ["ok"] * 40
+    assert all(d.sent == "ok" for d in before + after)
+
+
+def test_a_sender_that_restarts_its_numbering_is_followed(models):
+    h = _handler(models["single"])
+    rows = _reach(40)
+    _feed(h, [format_frame(i, 0.0, rows[i - 1000]) for i in range(1000, 1020)])
+    restart = _feed(h, [format_frame(i, 0.0, rows[i - 5]) for i in range(5, 20)])
+    assert [d.status for d in restart[:3]] == ["out_of_order", "out_of_order", "resync"]
+    assert [d.status for d in restart[3:]] == ["ok"] * 12
+    fresh = _handler(models["single"])
+    again = _feed(fresh, [format_frame(i, 0.0, rows[i - 5]) for i in range(7, 20)])
+    np.testing.assert_array_equal(restart[2].output, again[0].output)  # window, filter reset
+
+
+@pytest.mark.parametrize(
+    ("data", "reason"),
+    [
+        (b"\xd9\xa1 0.0 1 2 3", "malformed"),  # Arabic-Indic digit one
+        ("1 0.0 \u0661 2 3".encode(), "malformed"),
+        (b"1 0.0 1_0 2 3", "not_finite"),
+        (b"9" * 4000 + b" 0.0 1 2 3", "malformed"),
+        (b"1 0.0 " + b"1" * 40 + b" 2 3", "malformed"),
+        (b"1 0.0 1 2 3 " + b" " * 600, "malformed"),
+        (b"1 nan 1 2 3", "malformed"),
+        (b"1 0.0 1 2 1e999", "not_finite"),
+    ],
+)
+def test_bad_fields_are_rejected(data, reason):
+    with pytest.raises(FrameError) as err:
+        parse_frame(data, 3)
+    assert err.value.reason == reason
+
+
+def test_malformed_frames_are_never_answered(models):
+    h = _handler(models["single"])
+    _feed(h, [b"0 0.0 1 2 3"])
+    for d in _feed(h, [b"1 nan 1 2 3", b"junk", "2 0.0 \u0661 2 3".encode()]):
+        assert (d.status, d.output) == ("malformed", None)
+
+
+def test_nothing_is_sent_before_the_first_valid_prediction(models):
+    h = _handler(models["single"])
+    ds = _feed(h, [b"0 0.0 1 nan 3", b"1 0.0 1 2", b"2 0.0 999 2 3", b"3 0.0 1 2 3"])
+    assert [d.output is None for d in ds] == [True, True, True, False]
+
+
+def test_unsure_above_the_spread_threshold(models):
+    module, meta = load_realtime(models["ensemble"])
+    frames = _reach(120)
+    sure = stream_recording(module, meta, frames, cfg=live_config(meta))
+    threshold = float(np.median(sure[["sd_el_x", "sd_el_y"]].max(axis=1)))
+    table = stream_recording(module, meta, frames, cfg=live_config(meta, unsure_sd_deg=threshold))
+    assert set(sure["sent"]) == {"ok"} and set(table["sent"]) == {"ok", "unsure"}
+    np.testing.assert_array_equal(table["el_x"], sure["el_x"])  # the angles are still sent
+
+
+def test_latency_histogram_is_bounded_and_accurate():
+    rng = np.random.default_rng(0)
+    values = rng.lognormal(np.log(1e-3), 0.6, 200_000)
+    hist = LatencyHistogram()
+    for v in values:
+        hist.add(float(v))
+    assert hist.counts.size < 2000
+    for q in (0.5, 0.99, 0.999):
+        assert hist.quantile(q) == pytest.approx(np.quantile(values, q), rel=0.011)
+
+
+def test_config_and_cli_switch_the_filter_off(models):
+    from synergy_elbow.realtime.__main__ import _live_overrides, parser
+
+    _, meta = load_realtime(models["single"])
+    assert live_config(meta).filter is True
+    args = parser().parse_args(["serve", "--model", "m.ts", "--no-filter", "--rom-el-y", "5,90"])
+    cfg = live_config(meta, **_live_overrides(args))
+    assert cfg.filter is False and cfg.rom_deg["el_y"] == (5.0, 90.0)
+    assert cfg.rom_deg["el_x"] == LiveConfig().rom_deg["el_x"]
+
+
+# --- loopback: kernel drops and the fuzz -------------------------------------------------------
+
+
+def _collect(sink: socket.socket, *, quiet_s: float = 0.3) -> list:
+    sink.settimeout(quiet_s)
+    out = []
+    while True:
+        try:
+            out.append(parse_output(sink.recv(512)))
+        except TimeoutError:
+            return out
+
+
+def test_kernel_drops_are_counted(models, monkeypatch):
+    from synergy_elbow.realtime.service import Service
+
+    slow = Service.handle
+
+    def handle(self, data, recv, out):
+        if self.stats.datagrams == 0:
+            time.sleep(1.0)  # the receive buffer fills meanwhile
+        slow(self, data, recv, out)
+
+    monkeypatch.setattr(Service, "handle", handle)
+    with udp_service(models["single"]) as (service, sink):
+        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        n = 20_000
+        for i in range(n):
+            sender.sendto(b"junk", service.address)
+        time.sleep(2.5)
+        sender.close()
+        seen = service.stats.datagrams
+    assert service.stats.kernel_drops > 0
+    assert seen + service.stats.kernel_drops == n
+
+
+def _fuzz(rng: np.random.Generator, n: int) -> list[bytes]:
+    """Random bytes, extreme numbers, huge/negative/old sequence numbers, non-UTF-8,
+    Unicode digits and oversized datagrams."""
+    makers = [
+        lambda: rng.bytes(int(rng.integers(0, 80))),
+        lambda: f"{rng.integers(0, 10**6)} 0.0 {rng.choice(['1e308', '-1e308', '1e-320'])} 2 3",
+        lambda: f"{rng.integers(10**9, 10**17)} 0.0 1 2 3",
+        lambda: f"-{rng.integers(1, 100)} 0.0 1 2 3",
+        lambda: f"{rng.integers(0, 5)} 0.0 1 2 3",
+        lambda: "\u0661\u0662 0.0 1 2 3",
+        lambda: "1 0.0 " + " ".join(["1.5"] * int(rng.integers(4, 400))),
+        lambda: f"{rng.integers(0, 10**4)} {rng.normal()} {rng.normal(0, 1e4)} 2 3",
+        lambda: "9" * int(rng.integers(19, 4000)) + " 0.0 1 2 3",
+        lambda: b"\xff\xfe\xfa" * int(rng.integers(1, 10)),
+    ]
+    out = []
+    for _ in range(n):
+        item = makers[int(rng.integers(len(makers)))]()
+        out.append(item if isinstance(item, bytes) else item.encode())
+    return out
+
+
+def test_loopback_fuzz_leaves_valid_frames_unchanged(models):
+    frames = _reach(120)
+    valid = [format_frame(i, i / 120, r) for i, r in enumerate(frames)]
+    fuzz = _fuzz(np.random.default_rng(7), 20_000)
+    with udp_service(models["single"]) as (service, sink):
+        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for data in valid:
+            sender.sendto(data, service.address)
+            time.sleep(0.0005)
+        before = _collect(sink)
+        for k in range(0, len(fuzz), 500):
+            for data in fuzz[k : k + 500]:
+                sender.sendto(data, service.address)
+            time.sleep(0.05)
+        _collect(sink)
+        for data in valid:
+            sender.sendto(data, service.address)
+            time.sleep(0.0005)
+        after = _collect(sink)
+        sender.close()
+        stats = service.stats
+    assert stats.datagrams + stats.kernel_drops == len(fuzz) + 2 * len(valid)
+    assert len(before) == len(valid)
+    assert [(o.seq, o.status, o.values) for o in after] == [
+        (o.seq, o.status, o.values) for o in before
+    ]
+    rejected = sum(v for k, v in stats.statuses.items() if k not in ("ok", "gap", "resync"))
+    assert rejected > 15_000
