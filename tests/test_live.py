@@ -22,7 +22,6 @@ from synergy_elbow.realtime.export import (
 from synergy_elbow.realtime.live import CausalLowpass, LiveConfig, group_delay_ms, live_config
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import (
-    Frame,
     FrameError,
     format_frame,
     parse_frame,
@@ -319,7 +318,7 @@ def test_kernel_drops_are_counted(models, monkeypatch):
     with udp_service(models["single"]) as (service, sink):
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         n = 20_000
-        for i in range(n):
+        for _ in range(n):
             sender.sendto(b"junk", service.address)
         time.sleep(2.5)
         sender.close()

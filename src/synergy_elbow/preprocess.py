@@ -96,8 +96,9 @@ def butterworth_lowpass(
     the magnitude response squared, so the gain at ``cutoff_hz`` is 0.5 (-6 dB) and the
     effective order doubles. ``zero_phase=False`` is the causal filter (``sosfilt``, gain
     1/sqrt(2) at the cut-off), its state initialised to the steady state of the first sample
-    (no start-up transient from rest), as the live path's ``realtime.live.CausalLowpass``. A DataFrame keeps its index and columns; its ``time_s``
-    column passes through and every other column (numeric) is filtered.
+    (no start-up transient from rest), as the live path's ``realtime.live.CausalLowpass``.
+    A DataFrame keeps its index and columns; its ``time_s`` column passes through and every
+    other column (numeric) is filtered.
     """
     sos = butter_sos(cutoff_hz=cutoff_hz, order=order, fs_hz=fs_hz)
     if isinstance(data, pd.DataFrame):

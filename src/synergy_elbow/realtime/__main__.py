@@ -114,9 +114,7 @@ def parser() -> argparse.ArgumentParser:
     sv.add_argument("--head-joint", default="Head", help="'none' for a skeleton without head")
     sv.add_argument("--threads", type=int, default=1)
     sv.add_argument("--cpu", type=int, help="pin the service to this CPU core")
-    sv.add_argument(
-        "--no-filter", action="store_true", help="feed raw frames (no causal low-pass)"
-    )
+    sv.add_argument("--no-filter", action="store_true", help="feed raw frames (no causal low-pass)")
     sv.add_argument("--input-bound-deg", type=float, help="physiological input bound (360)")
     sv.add_argument("--rom-el-x", type=_range, help="el_x range of motion LO,HI (-80,80)")
     sv.add_argument("--rom-el-y", type=_range, help="el_y range of motion LO,HI (0,150)")

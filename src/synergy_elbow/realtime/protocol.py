@@ -66,7 +66,7 @@ MAX_FIELD_CHARS = 32
 """Longest field accepted (``repr`` of a float is at most 24 characters)."""
 MAX_SEQ_DIGITS = 18
 """``seq`` fits a signed 64-bit integer (at 120 Hz that is 2.4 billion years of frames)."""
-_SEQ = re.compile(r"[0-9]{1,%d}" % MAX_SEQ_DIGITS)
+_SEQ = re.compile(rf"[0-9]{{1,{MAX_SEQ_DIGITS}}}")
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 
@@ -106,7 +106,8 @@ def _words(data: bytes | str) -> list[str]:
         raise FrameError("malformed", "empty datagram")
     long = [w for w in words if len(w) > MAX_FIELD_CHARS]
     if long:
-        raise FrameError("malformed", f"a field of {len(long[0])} characters (max {MAX_FIELD_CHARS})")
+        limit = MAX_FIELD_CHARS
+        raise FrameError("malformed", f"a field of {len(long[0])} characters (max {limit})")
     return words
 
 
