@@ -377,3 +377,17 @@ def test_loopback_fuzz_leaves_valid_frames_unchanged(models):
     ]
     rejected = sum(v for k, v in stats.statuses.items() if k not in ("ok", "gap", "resync"))
     assert rejected > 15_000
+
+
+def test_needed_frames_give_the_same_answers(models):
+    frames = _reach(300)
+    frames[120:124, 0] = np.nan  # held answers inside the needed span
+    module, meta = load_realtime(models["ensemble"])
+    full = stream_recording(module, meta, frames, cfg=live_config(meta))
+    needed = np.zeros(len(frames), dtype=bool)
+    needed[110:160] = True
+    part = stream_recording(module, meta, frames, cfg=live_config(meta), needed=needed)
+    cols = ["el_x", "el_y", "sd_el_x", "sd_el_y"]
+    np.testing.assert_allclose(part.loc[needed, cols], full.loc[needed, cols], atol=1e-9)
+    assert part.loc[~needed, "el_x"].isna().all()
+    assert part["status"].tolist() == full["status"].tolist()

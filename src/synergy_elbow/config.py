@@ -323,6 +323,58 @@ class ArmConfig(_Strict):
     hand_m: float = Field(0.186, gt=0, description="hand length to the fingertip, m")
 
 
+class EnsembleConfig(_Strict):
+    model: str = Field(
+        "g_6dof", description="export whose ensemble is trained (<g|gavg>_<input set>)"
+    )
+    members: int = Field(
+        3,
+        ge=1,
+        le=10,
+        description="models trained with different seeds in the ensemble export "
+        "<model>_ensemble.ts; 1 = no ensemble (docs/study3.md: chosen by measurement)",
+    )
+
+
+class LiveConfig(_Strict):
+    train_filter: Literal["zero_phase", "causal"] = Field(
+        "causal",
+        description="inputs the exported generic models are trained on: zero_phase = the "
+        "offline study's sosfiltfilt; causal = low-passed as the live path does "
+        "(docs/study3.md: chosen by measurement)",
+    )
+    input_bound_deg: float = Field(
+        360.0, gt=0, description="an input angle beyond ±this is a bad frame (out_of_range), deg"
+    )
+    rom_deg: dict[Literal["el_x", "el_y"], tuple[float, float]] = Field(
+        {"el_x": (-80.0, 80.0), "el_y": (0.0, 150.0)},
+        description="range of motion the answers are clamped to, deg (AAOS: pronation/"
+        "supination 80, flexion 0-150)",
+    )
+    max_jump: int = Field(
+        120, ge=1, description="a seq more than this ahead is a stray (seq_jump), frames (1 s)"
+    )
+    resync_frames: int = Field(
+        3, ge=1, description="consecutive frames of a new numbering that restart the stream"
+    )
+    unsure_sd_deg: float | None = Field(
+        None,
+        gt=0,
+        description="ensemble spread (SD, either DOF) above which an answer is sent as "
+        "unsure, deg; null = never",
+    )
+    ensemble: EnsembleConfig = Field(
+        default_factory=EnsembleConfig, description="the ensemble export (a confidence)"
+    )
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "LiveConfig":
+        for name, (lo, hi) in self.rom_deg.items():
+            if not lo < hi:
+                raise ValueError(f"rom_deg.{name}: expected lo < hi, got {lo}, {hi}")
+        return self
+
+
 class Study3Config(_Strict):
     protocol: Protocol = Field("P3", description="protocol of study 3 (SPEC §3: P3)")
     test_session: str | None = Field(
@@ -395,6 +447,11 @@ class Study3Config(_Strict):
     trace_subject: str | None = Field(
         None, description="subject of the trace and fingertip figures; null = the first"
     )
+    live: LiveConfig = Field(
+        default_factory=LiveConfig,
+        description="the live path (docs/realtime.md): training filter of the exports, "
+        "frame rules of the service, the ensemble",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> "Study3Config":
@@ -406,6 +463,11 @@ class Study3Config(_Strict):
             model, _, inputs = name.partition("_")
             if model not in ("g", "gavg") or inputs not in self.inputs:
                 raise ValueError(f"export: {name!r} is not <g|gavg>_<one of {list(self.inputs)}>")
+        ensemble = self.live.ensemble.model
+        if ensemble not in self.export:
+            raise ValueError(
+                f"live.ensemble.model: {ensemble!r} is not one of export {self.export}"
+            )
         return self
 
 

@@ -287,11 +287,17 @@ def fit_space_model(
     stride: int,
     label: str,
     meta: Mapping[str, object],
+    inputs_data: pd.DataFrame | None = None,
 ) -> Fitted:
     """Train a CNN-LSTM from ``columns`` to the space's activations on every ``stride``-th
-    window of the training movements (ETA lines in the log)."""
+    window of the training movements (ETA lines in the log).
+
+    ``inputs_data``: the same movements (same ``movement``/``sample`` rows) whose
+    ``columns`` the network is fed instead, e.g. low-passed as the live path does; the
+    targets stay the activations of ``train``."""
     ordered = _ordered(train)
-    x = input_sequences(ordered, space, columns=columns)
+    source = ordered if inputs_data is None else _same_rows(_ordered(inputs_data), ordered)
+    x = input_sequences(source, space, columns=columns)
     c = space.activations(ordered)
     bounds = np.cumsum([0, *(len(s) for s in x)])
     y = [c[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
@@ -321,6 +327,13 @@ def fit_space_model(
         result.wall_s,
     )
     return Fitted(result, spec, extra, len(x), int(keep.sum()))
+
+
+def _same_rows(inputs: pd.DataFrame, targets: pd.DataFrame) -> pd.DataFrame:
+    keys = ["movement", "sample"]
+    if len(inputs) != len(targets) or not inputs[keys].equals(targets[keys]):
+        raise Study3Error("inputs_data: not the same movement/sample rows as the training data")
+    return inputs
 
 
 def seeded(cfg: TrainConfig, seed: int, name: str) -> TrainConfig:
@@ -417,27 +430,36 @@ def train_input_sets(
     model_subject: str,
     seed: int,
     model_path: Mapping[str, str],
+    inputs_data: pd.DataFrame | None = None,
+    input_filter: str = "zero_phase",
+    member: int = 1,
 ) -> dict[str, pd.DataFrame]:
-    """Train, save and tabulate one model per input set (``cfg["inputs"]``)."""
+    """Train, save and tabulate one model per input set of ``model_path`` (keys of
+    ``cfg["inputs"]``). ``inputs_data`` and ``input_filter``: the network's inputs and
+    their name (``fit_space_model``); ``member`` > 1: an ensemble member, its own seed."""
     from synergy_elbow.train import save_model
 
     rows, histories = [], []
     base = TrainConfig(**cfg["training"], progress_every=5)
-    warm_up(len(next(iter(cfg["inputs"].values()))), cfg["network"], threads=base.threads)
-    for i, (inputs, columns) in enumerate(cfg["inputs"].items(), start=1):
+    sets = {k: v for k, v in cfg["inputs"].items() if k in model_path}
+    warm_up(len(next(iter(sets.values()))), cfg["network"], threads=base.threads)
+    for i, (inputs, columns) in enumerate(sets.items(), start=1):
         keys = {"model": model, "inputs": inputs, "model_subject": model_subject}
-        name = f"{model}_{inputs}_{model_subject}"
-        log.info("model %d/%d: %s", i, len(cfg["inputs"]), name)
+        seed_name = f"{model}_{inputs}_{model_subject}" + (f"_m{member}" if member > 1 else "")
+        # the same seed for both input filters: the filter is the only difference
+        name = seed_name + ("" if input_filter == "zero_phase" else f"_{input_filter}")
+        log.info("model %d/%d: %s", i, len(sets), name)
         fitted = fit_space_model(
             train,
             space,
             columns=columns,
             network=cfg["network"],
-            train_cfg=seeded(base, seed, name),
+            train_cfg=seeded(base, seed, seed_name),
             window=cfg["window"],
             stride=cfg["train_stride"],
             label=name,
-            meta=keys,
+            meta={**keys, "input_filter": input_filter, "member": member},
+            inputs_data=inputs_data,
         )
         save_model(model_path[inputs], fitted.result.model, fitted.spec, fitted.extra)
         rows.append(training_row(fitted, **keys))

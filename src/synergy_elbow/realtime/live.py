@@ -79,24 +79,26 @@ def live_config(meta: Mapping, **overrides: object) -> LiveConfig:
 
 
 class CausalLowpass:
-    """Butterworth low-pass of a frame stream, one frame at a time (transposed direct form II
-    per second-order section, as ``scipy.signal.sosfilt``; tested equal to it).
+    """Butterworth low-pass of a frame stream, one frame at a time.
 
-    The state is initialised from the first frame as the steady state of a constant input
-    (``scipy.signal.sosfilt_zi`` x the frame), so a stream that starts at rest has no
-    transient. Written out in numpy because ``sosfilt`` costs about 140 µs a call on one
-    frame here, a tenth of the latency budget (docs/realtime.md).
+    The cascade of second-order sections (transposed direct form II, as
+    ``scipy.signal.sosfilt``) is one linear map of its state and the frame, written once
+    as a state space ``y = C z + D x``, ``z' = A z + B x`` built from the sections (no
+    polynomial conversion); tested equal to ``sosfilt`` to 1e-9. The state is initialised
+    from the first frame as the steady state of a constant input (``sosfilt_zi`` x the
+    frame), so a stream that starts at rest has no transient. Two small matrix products a
+    frame: ``sosfilt`` itself costs about 140 µs a call on one frame here, a tenth of the
+    latency budget (docs/realtime.md).
     """
 
     def __init__(self, *, cutoff_hz: float, order: int, fs_hz: float, n_channels: int) -> None:
         from scipy.signal import sosfilt_zi
 
         self.sos = butter_sos(cutoff_hz=cutoff_hz, order=order, fs_hz=fs_hz)
-        self._b = [tuple(float(v) for v in s[:3]) for s in self.sos]
-        self._a = [tuple(float(v) for v in s[4:]) for s in self.sos]
-        self._zi_unit = sosfilt_zi(self.sos)  # (sections, 2)
+        self.A, self.B, self.C, self.D = _state_space(self.sos)
+        self._zi_unit = sosfilt_zi(self.sos).reshape(-1)  # (2 x sections,)
         self.n_channels = n_channels
-        self._z = np.zeros((len(self.sos), 2, n_channels))
+        self._z = np.zeros((len(self._zi_unit), n_channels))
         self.started = False
 
     def reset(self) -> None:
@@ -107,21 +109,43 @@ class CausalLowpass:
         """Filter one frame (n_channels,); returns the filtered frame (a new array)."""
         x = np.asarray(x, dtype=np.float64)
         if not self.started:
-            self._z[:] = self._zi_unit[:, :, None] * x[None, None, :]
+            self._z = self._zi_unit[:, None] * x
             self.started = True
-        z = self._z
-        y = x
-        for k, ((b0, b1, b2), (a1, a2)) in enumerate(zip(self._b, self._a, strict=True)):
-            out = b0 * y + z[k, 0]
-            z[k, 0] = b1 * y - a1 * out + z[k, 1]
-            z[k, 1] = b2 * y - a2 * out
-            y = out
+        y = self.C @ self._z + self.D * x
+        self._z = self.A @ self._z + self.B[:, None] * x
         return y
 
     def run(self, values: FloatArray) -> FloatArray:
         """Filter a block (frames x n_channels) frame by frame, continuing the state."""
         values = np.asarray(values, dtype=np.float64)
         return np.array([self.step(v) for v in values]).reshape(values.shape)
+
+
+def _section_step(sos: FloatArray, z: FloatArray, x: float) -> tuple[float, FloatArray]:
+    """One sample through the cascade in transposed direct form II (sosfilt's recursion);
+    ``z`` is (sections, 2)."""
+    z = z.copy()
+    y = x
+    for k, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+        out = b0 * y + z[k, 0]
+        z[k, 0] = b1 * y - a1 * out + z[k, 1]
+        z[k, 1] = b2 * y - a2 * out
+        y = out
+    return y, z
+
+
+def _state_space(sos: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """The cascade's recursion is linear in (state, input): its matrices, column by column
+    from unit states and a unit input."""
+    n = 2 * len(sos)
+    A, C = np.zeros((n, n)), np.zeros(n)
+    for i in range(n):
+        unit = np.zeros(n)
+        unit[i] = 1.0
+        y, z = _section_step(sos, unit.reshape(-1, 2), 0.0)
+        A[:, i], C[i] = z.reshape(-1), y
+    D, zb = _section_step(sos, np.zeros((len(sos), 2)), 1.0)
+    return A, zb.reshape(-1), C, float(D)
 
 
 def group_delay_ms(*, cutoff_hz: float, order: int, fs_hz: float, at_hz: float) -> float:

@@ -26,6 +26,7 @@ Every answer is clamped to the configured range of motion and finite; nothing is
 the first valid prediction.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -210,22 +211,22 @@ class FrameHandler:
         if stale is not None:
             return Decision(stale, frame.seq, note=f"last seq {self.last_seq}")
         resync = restarted and self.last_seq is None
-        values = np.asarray(frame.values, dtype=np.float64)
-        if values.shape != (self.predictor.n_inputs,):
+        if len(frame.values) != self.predictor.n_inputs:
             return self._bad("field_count", frame.seq, "wrong number of values")
-        if np.any(np.abs(values) > self.cfg.input_bound_deg):
+        if max(map(abs, frame.values)) > self.cfg.input_bound_deg:
             bound = self.cfg.input_bound_deg
             return self._bad("out_of_range", frame.seq, f"an input beyond ±{bound:g} deg")
+        values = np.array(frame.values, dtype=np.float64)
         missing, restart_note = self._fill_gap(frame.seq, values)
         filtered = self._push(values)
         mean, spread = self.predictor.predict()
-        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(spread))):
+        if not all(map(math.isfinite, (*mean, *spread))):
             return self._bad("bad_output", frame.seq, "the model gave a non-finite output")
-        output = np.clip(mean, self.rom_lo, self.rom_hi)
-        clamped = bool(np.any(output != mean))
+        output = np.minimum(np.maximum(mean, self.rom_lo), self.rom_hi)
+        clamped = bool((output != mean).any())
         self.last_seq = self.last_valid_seq = frame.seq
         self.last_values, self.last_output, self.last_spread = values, output, spread
-        sent = "unsure" if float(spread.max()) > self.cfg.unsure_sd_deg else "ok"
+        sent = "unsure" if max(spread) > self.cfg.unsure_sd_deg else "ok"
         status, note = "ok", "clamped to the range of motion" if clamped else ""
         if missing > 0:
             status, note = "gap", f"{missing} missing{restart_note}" + (f"; {note}" if note else "")

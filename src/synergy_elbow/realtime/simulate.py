@@ -34,27 +34,37 @@ BATCH = 4096
 
 
 class _Recorder(Predictor):
-    """Records every window it is asked to predict on (answers zeros)."""
+    """Records every window it is asked to predict on, and the frame it came with (answers
+    zeros)."""
 
     def __init__(self, n_inputs: int, window: int) -> None:
         super().__init__(None, n_inputs=n_inputs, window=window)
         self.windows: list[FloatArray] = []
+        self.frames: list[int] = []
+        self.current = -1
 
     def predict(self) -> tuple[FloatArray, FloatArray]:
         self.windows.append(self._win.copy())
+        self.frames.append(self.current)
         return super().predict()
 
 
 class _Replayer(Predictor):
-    """Answers from outputs predicted in one batch for the recorded windows."""
+    """Answers from outputs predicted in one batch for the recorded windows (NaN rows:
+    not computed, answered as zeros so that the frame rules run as in the first pass)."""
 
     def __init__(self, module, *, n_inputs, window, members, windows, outputs) -> None:
         super().__init__(module, n_inputs=n_inputs, window=window, members=members)
         self._windows, self._outputs, self._i = windows, outputs, 0
+        self.skipped: list[int] = []
+        self.current = -1
 
     def predict(self) -> tuple[FloatArray, FloatArray]:
         i, self._i = self._i, self._i + 1
         if i < len(self._windows) and np.array_equal(self._win, self._windows[i]):
+            if np.isnan(self._outputs[i]).all():
+                self.skipped.append(self.current)
+                return np.zeros(2), np.zeros(2)
             return ensemble_stats(self._outputs[i])
         return super().predict()
 
@@ -66,7 +76,8 @@ def datagrams(frames: FloatArray, *, rate_hz: float) -> list[bytes]:
 
 def _decide_all(handler: FrameHandler, packets: Sequence[bytes], n_inputs: int) -> list[Decision]:
     out = []
-    for data in packets:
+    for i, data in enumerate(packets):
+        handler.predictor.current = i  # type: ignore[attr-defined]
         try:
             out.append(handler.frame(parse_frame(data, n_inputs)))
         except FrameError as err:
@@ -74,15 +85,34 @@ def _decide_all(handler: FrameHandler, packets: Sequence[bytes], n_inputs: int) 
     return out
 
 
-def _batched(module, windows: list[FloatArray], members: int) -> FloatArray:
-    if not windows:
-        return np.zeros((0, members, 2))
-    stacked = np.stack(windows)
+def _batched(
+    module, windows: list[FloatArray], members: int, keep: NDArray[np.bool_]
+) -> FloatArray:
+    """Outputs (windows, members, 2) of the kept windows; NaN for the others."""
+    out = np.full((len(windows), members, 2), np.nan)
+    index = np.flatnonzero(keep)
+    if index.size == 0:
+        return out
+    stacked = np.stack([windows[k] for k in index])
     parts = [
         run_module(module, torch.from_numpy(stacked[a : a + BATCH]), members=members)
         for a in range(0, len(stacked), BATCH)
     ]
-    return np.concatenate(parts)
+    out[index] = np.concatenate(parts)
+    return out
+
+
+def _needed_windows(recorder: _Recorder, first: Sequence[Decision], needed) -> NDArray:
+    """Windows whose output an answer at a ``needed`` frame uses: the frame's own, or for
+    a held answer the last window predicted before it (all when ``needed`` is None)."""
+    frames = np.asarray(recorder.frames, dtype=np.int64)
+    if needed is None:
+        return np.ones(len(frames), dtype=bool)
+    keep = np.isin(frames, np.flatnonzero(needed))
+    held = [i for i in np.flatnonzero(needed) if first[i].sent == "held"]
+    source = np.searchsorted(frames, held, side="left") - 1
+    keep[source[source >= 0]] = True
+    return keep
 
 
 def _table(decisions: Sequence[Decision], columns: Sequence[str], rate_hz: float) -> pd.DataFrame:
@@ -121,13 +151,16 @@ def stream_recording(
     *,
     cfg: LiveConfig,
     rate_hz: float = 120.0,
+    needed: NDArray[np.bool_] | None = None,
 ) -> pd.DataFrame:
     """Every frame of ``frames`` (frames x the model's ``columns``, deg) through the live
     path; one row per frame: ``status`` and ``sent`` as the service logs them, the answer
     (``el_x``, ``el_y``, NaN where none is sent), the spread, and ``live_<column>``: the
     filtered input that entered the window (NaN where the frame did not).
 
-    ``module`` None runs the frame rules and the filter only (answers are zeros)."""
+    ``module`` None runs the frame rules and the filter only (answers are zeros).
+    ``needed`` (bool per frame): run the network only for the answers at these frames (the
+    others are NaN); the frame rules still see every frame."""
     columns = list(meta["columns"])
     window, members = int(meta["window"]), int(meta.get("members", 1))
     outputs = tuple(meta.get("outputs", ("el_x", "el_y")))
@@ -136,7 +169,8 @@ def stream_recording(
     first = _decide_all(FrameHandler(recorder, cfg, outputs=outputs), packets, len(columns))
     if module is None:
         return _table(first, columns, rate_hz)
-    predicted = _batched(module, recorder.windows, members)
+    keep = _needed_windows(recorder, first, needed)
+    predicted = _batched(module, recorder.windows, members, keep)
     replayer = _Replayer(
         module,
         n_inputs=len(columns),
@@ -146,4 +180,8 @@ def stream_recording(
         outputs=predicted,
     )
     decisions = _decide_all(FrameHandler(replayer, cfg, outputs=outputs), packets, len(columns))
-    return _table(decisions, columns, rate_hz)
+    table = _table(decisions, columns, rate_hz)
+    if needed is not None:
+        answers = ["el_x", "el_y", "sd_el_x", "sd_el_y"]
+        table.loc[~np.asarray(needed, dtype=bool), answers] = np.nan
+    return table

@@ -1,0 +1,245 @@
+"""Study 3 through the live path (docs/study3.md, "Through the live path"): the exported
+generic models fed a recording frame by frame exactly as the service feeds them
+(``realtime.simulate.stream_recording``: causal filter, 10-frame window, bad-frame rules).
+
+Three cases per exported model, scored on the able-bodied subjects' held-out movements
+against the measured (zero-phase filtered) elbow, with the touches of the fingertip that the
+measured shoulder and the predicted elbow give:
+
+* ``a``: zero-phase training, zero-phase test (the offline number of ``study3_eval``);
+* ``b``: zero-phase training, the recording streamed through the live path;
+* ``c``: causal training (inputs low-passed as the live path does), streamed likewise.
+
+The amputee's recordings are streamed the same way through every workflow export.
+"""
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from synergy_elbow.kinematics import ELBOW
+from synergy_elbow.realtime.live import LiveConfig, group_delay_ms
+from synergy_elbow.realtime.simulate import stream_recording
+from synergy_elbow.study1 import score
+from synergy_elbow.study3 import predict_elbow
+from synergy_elbow.study3_eval import (
+    EvalSubject,
+    _paths,
+    healthy_average,
+    healthy_similarity,
+    model_keys,
+    similarity_rows,
+)
+from synergy_elbow.study3_reach import touches
+
+FloatArray = NDArray[np.float64]
+CASES = {
+    "a": "zero-phase training, zero-phase test (offline)",
+    "b": "zero-phase training, live path",
+    "c": "causal training, live path",
+}
+
+
+def live_rules(cfg: Mapping) -> LiveConfig:
+    """The live path's rules from the config slice: ``filter`` (preprocess cut-off and
+    order), ``fs_hz`` and ``live`` (input bound, range of motion, sequence limits, unsure)."""
+    live = dict(cfg["live"])
+    return LiveConfig(
+        filter=True,
+        cutoff_hz=float(cfg["filter"]["cutoff_hz"]),
+        order=int(cfg["filter"]["order"]),
+        fs_hz=float(cfg["fs_hz"]),
+        input_bound_deg=float(live["input_bound_deg"]),
+        rom_deg={k: (float(v[0]), float(v[1])) for k, v in live["rom_deg"].items()},
+        max_jump=int(live["max_jump"]),
+        resync_frames=int(live["resync_frames"]),
+        unsure_sd_deg=float(live["unsure_sd_deg"] or np.inf),
+    )
+
+
+def live_meta(rules: LiveConfig) -> dict:
+    """The ``live`` metadata an export carries (``realtime.live.live_config`` reads it)."""
+    return {
+        "filter": rules.filter,
+        "cutoff_hz": rules.cutoff_hz,
+        "order": rules.order,
+        "fs_hz": rules.fs_hz,
+        "input_bound_deg": rules.input_bound_deg,
+        "rom_deg": {k: list(v) for k, v in rules.rom_deg.items()},
+        "max_jump": rules.max_jump,
+        "resync_frames": rules.resync_frames,
+        "unsure_sd_deg": rules.unsure_sd_deg if np.isfinite(rules.unsure_sd_deg) else 1e9,
+    }
+
+
+def frame_index(recording: pd.DataFrame, rows: pd.DataFrame, *, fs_hz: float) -> np.ndarray:
+    """The recording frame of every movement row (``onset_s + time_s`` on the recording's
+    clock); raises when a row falls between frames."""
+    clock = recording["time_s"].to_numpy(float)
+    at = rows["onset_s"].to_numpy(float) + rows["time_s"].to_numpy(float)
+    idx = np.clip(np.searchsorted(clock, at - 0.5 / fs_hz), 0, len(clock) - 1)
+    off = np.abs(clock[idx] - at)
+    if off.size and off.max() > 0.25 / fs_hz:
+        raise ValueError(f"frame_index: a movement sample is {off.max():.4f} s off every frame")
+    return idx
+
+
+def live_movements(
+    movements: pd.DataFrame, recording: pd.DataFrame, /, *, columns: Sequence[str], rules
+) -> pd.DataFrame:
+    """``movements`` with ``columns`` replaced by what the live path's filter makes of the
+    raw recording at the same frames (the elbow and other columns stay zero-phase)."""
+    cols = [c for c in columns if c in recording.columns and c in movements.columns]
+    meta = {"columns": cols, "window": 1}
+    stream = stream_recording(None, meta, recording[cols].to_numpy(float), cfg=rules)
+    idx = frame_index(recording, movements, fs_hz=rules.fs_hz)
+    out = movements.copy()
+    for c in cols:
+        live = stream[f"live_{c}"].ffill().bfill().to_numpy(float)
+        out[c] = live[idx]
+    return out
+
+
+def live_elbow(
+    module, meta: Mapping, recording: pd.DataFrame, rows: pd.DataFrame, rules: LiveConfig
+) -> tuple[FloatArray, pd.DataFrame]:
+    """The live path's answer (deg) at each of ``rows`` and the whole stream table."""
+    frames = recording[list(meta["columns"])].to_numpy(float)
+    stream = stream_recording(module, meta, frames, cfg=rules, rate_hz=rules.fs_hz)
+    idx = frame_index(recording, rows, fs_hz=rules.fs_hz)
+    return stream[list(ELBOW)].ffill().to_numpy(float)[idx], stream.iloc[idx]
+
+
+@dataclass(frozen=True)
+class LiveSubject:
+    """An able-bodied or amputee subject's test movements and raw recording."""
+
+    subject: EvalSubject
+    recording: pd.DataFrame
+
+
+def _ordered(movements: pd.DataFrame) -> pd.DataFrame:
+    return movements.sort_values(["movement", "sample"], kind="stable").reset_index(drop=True)
+
+
+def _case_row(s: LiveSubject, ordered: pd.DataFrame, elbow: FloatArray, radius_m: float) -> dict:
+    scores = score(ordered[list(ELBOW)].to_numpy(float), elbow)
+    found = touches(_paths(s.subject, ordered, elbow), s.subject.targets, radius_m=radius_m)
+    return {
+        "subject": s.subject.name,
+        "rmse_deg": scores["rmse_deg.mean"],
+        "rmse_el_x_deg": scores["rmse_deg.el_x"],
+        "rmse_el_y_deg": scores["rmse_deg.el_y"],
+        "touched": int(found["touched"].sum()),
+        "movements": int(len(found)),
+    }
+
+
+def case_scores(
+    name: str,
+    zero_phase: tuple[str, str],
+    causal: tuple[str, str],
+    subjects: Sequence[LiveSubject],
+    *,
+    rules: LiveConfig,
+    radius_m: float,
+) -> pd.DataFrame:
+    """Cases a, b and c of one export ``name``: ``zero_phase`` and ``causal`` are (model
+    file, its TorchScript export) pairs."""
+    from synergy_elbow.realtime.export import load_realtime
+
+    net, extra, _ = model_keys(zero_phase[0])
+    exports = {"b": load_realtime(zero_phase[1]), "c": load_realtime(causal[1])}
+    rows = []
+    for s in subjects:
+        ordered = _ordered(s.subject.movements)
+        _, offline = predict_elbow(net, extra, ordered)
+        rows.append({"case": "a", **_case_row(s, ordered, offline, radius_m)})
+        for case, (module, meta) in exports.items():
+            elbow, _ = live_elbow(module, meta, s.recording, ordered, rules)
+            rows.append({"case": case, **_case_row(s, ordered, elbow, radius_m)})
+    return pd.DataFrame(rows).assign(model=name)[["model", "case", *rows[0].keys() - {"case"}]]
+
+
+def case_table(scores: pd.DataFrame) -> pd.DataFrame:
+    """Per export and case: mean held-out RMSE over subjects and the touched count."""
+    agg = scores.groupby(["model", "case"], sort=False).agg(
+        rmse_deg=("rmse_deg", "mean"),
+        touched=("touched", "sum"),
+        movements=("movements", "sum"),
+        subjects=("subject", "nunique"),
+    )
+    out = agg.reset_index()
+    out["description"] = out["case"].map(CASES)
+    return out
+
+
+def filter_delays(rules: LiveConfig, *, at_hz: Sequence[float] = (1.0, 2.0)) -> pd.DataFrame:
+    """The causal filter's group delay (ms) at the given frequencies."""
+    kw = {"cutoff_hz": rules.cutoff_hz, "order": rules.order, "fs_hz": rules.fs_hz}
+    return pd.DataFrame(
+        {"frequency_hz": list(at_hz), "delay_ms": [group_delay_ms(**kw, at_hz=f) for f in at_hz]}
+    )
+
+
+def ensemble_measures(
+    ensemble: tuple, single: tuple, subjects: Sequence[LiveSubject], *, rules: LiveConfig
+) -> dict[str, float]:
+    """Over the able-bodied held-out frames through the live path: Spearman r between the
+    ensemble's spread (mean SD of the two DOFs) and its absolute error (mean of the two
+    DOFs), and the RMSE of the ensemble against that of its first member alone."""
+    from scipy.stats import spearmanr
+
+    spread, error, rmse = [], [], {"ensemble": [], "single": []}
+    for s in subjects:
+        ordered = _ordered(s.subject.movements)
+        actual = ordered[list(ELBOW)].to_numpy(float)
+        for key, (module, meta) in (("ensemble", ensemble), ("single", single)):
+            elbow, stream = live_elbow(module, meta, s.recording, ordered, rules)
+            rmse[key].append(score(actual, elbow)["rmse_deg.mean"])
+            if key == "ensemble":
+                spread.append(stream[["sd_el_x", "sd_el_y"]].to_numpy(float).mean(axis=1))
+                error.append(np.abs(actual - elbow).mean(axis=1))
+    r = spearmanr(np.concatenate(spread), np.concatenate(error))
+    return {
+        "members": int(ensemble[1].get("members", 1)),
+        "spearman_spread_error": float(r.statistic),
+        "spearman_p": float(r.pvalue),
+        "frames": int(sum(len(e) for e in error)),
+        "rmse_deg_ensemble": float(np.mean(rmse["ensemble"])),
+        "rmse_deg_single": float(np.mean(rmse["single"])),
+        "spread_median_deg": float(np.median(np.concatenate(spread))),
+        "spread_p95_deg": float(np.percentile(np.concatenate(spread), 95)),
+    }
+
+
+def amputee_live(
+    exports: Mapping[str, str],
+    amputee: LiveSubject,
+    healthy: Sequence[EvalSubject],
+    *,
+    rules: LiveConfig,
+    radius_m: float,
+) -> dict[str, pd.DataFrame]:
+    """Every export streamed through the live path on the amputee's recording: touches of
+    every movement and the fingertip paths' r against the healthy average."""
+    from synergy_elbow.realtime.export import load_realtime
+
+    average = healthy_average(healthy)
+    ordered = _ordered(amputee.subject.movements)
+    touch, similarity = [], []
+    for name, path in exports.items():
+        module, meta = load_realtime(path)
+        elbow, _ = live_elbow(module, meta, amputee.recording, ordered, rules)
+        tips = _paths(amputee.subject, ordered, elbow)
+        found = touches(tips, amputee.subject.targets, radius_m=radius_m)
+        touch.append(found.assign(model=name, subject=amputee.subject.name, path="live"))
+        similarity += similarity_rows(tips, average, model=name, subject=amputee.subject.name)
+    reference = healthy_similarity(healthy).assign(model="measured")
+    return {
+        "touch": pd.concat(touch, ignore_index=True),
+        "similarity": pd.concat([pd.DataFrame(similarity), reference], ignore_index=True),
+    }
