@@ -2,10 +2,13 @@
 
 Per-frame latency (the service's receive -> prediction sent, and the replay's send -> the
 output's arrival), frames dropped, and the CPU use of the service process, pinned to one
-core with one torch thread. Goal (issue 6): p99 < 2 ms and zero dropped frames. Writes
-results/bench/realtime.json.
+core with one torch thread, with the live path as it runs by default (causal low-pass,
+bad-frame rules, clamping). Variants side by side in one run: float32, int8 and an ensemble
+of ``--members`` float32 networks. Beside each: the forward pass alone (the floor), and a
+sleep-only loop pinned to the service's core during the replay (the machine's scheduling).
+Goal (issue 11): p99 <= 2 ms and zero dropped frames. Writes results/bench/realtime.json.
 
-    .venv/bin/python bench/bench_realtime.py [--seconds 600] [--model model.ts] [--cpu 1]
+    .venv/bin/python bench/bench_realtime.py [--seconds 600] [--variants float32,int8,ensemble]
 
 Without ``--model`` it exports a full-size study-3 network (CNN-LSTM, conv 32 x 3, two LSTM
 layers of 256, 6 inputs, 3 synergy activations) with untrained weights: latency does not
@@ -30,9 +33,16 @@ import numpy as np
 import pandas as pd
 import psutil
 import torch
+from bench_realtime_forward import timed
 
 from synergy_elbow.models import ModelSpec, build_model
-from synergy_elbow.realtime.export import export_torchscript, realtime_extra, save_realtime_source
+from synergy_elbow.realtime.export import (
+    export_ensemble,
+    export_torchscript,
+    load_realtime,
+    realtime_extra,
+    save_realtime_source,
+)
 from synergy_elbow.realtime.protocol import parse_output
 from synergy_elbow.realtime.replay import replay
 
@@ -42,8 +52,8 @@ DOFS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
 SPEC = ModelSpec(kind="cnn_lstm", n_inputs=6, n_outputs=3, conv_channels=32, kernel_size=3)
 
 
-def default_model(folder: Path, *, quantize: bool) -> Path:
-    """A full-size exported model with untrained weights and plausible scaling."""
+def default_model(folder: Path, *, variant: str, members: int = 3) -> Path:
+    """A full-size exported model (or ensemble) with untrained weights, plausible scaling."""
     scaling = pd.DataFrame(
         {
             "column": COLUMNS + ["el_x", "el_y"],
@@ -53,10 +63,52 @@ def default_model(folder: Path, *, quantize: bool) -> Path:
     )
     W, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(len(DOFS), 3)))
     extra = realtime_extra(COLUMNS, scaling, synergy_dofs=DOFS, synergy_W=W)
-    save_realtime_source(folder / "model.pt", build_model(SPEC, seed=0), SPEC, extra)
-    name = "model_int8.ts" if quantize else "model.ts"
-    export_torchscript(folder / "model.pt", folder / name, quantize=quantize)
-    return folder / name
+    folder.mkdir(parents=True, exist_ok=True)
+    sources = [folder / f"model{k}.pt" for k in range(members if variant == "ensemble" else 1)]
+    for k, path in enumerate(sources):
+        save_realtime_source(path, build_model(SPEC, seed=k), SPEC, extra)
+    out = folder / f"model_{variant}.ts"
+    if variant == "ensemble":
+        export_ensemble(sources, out)
+    else:
+        export_torchscript(sources[0], out, quantize=variant == "int8")
+    return out
+
+
+SLEEP_LOOP = """
+import json, os, sys, time
+os.sched_setaffinity(0, {int(sys.argv[1])}) if sys.argv[1] != "-1" else None
+n, late = int(sys.argv[2]), []
+t0 = time.perf_counter()
+for i in range(n):
+    due = t0 + i / 120.0
+    left = due - time.perf_counter()
+    if left > 0:
+        time.sleep(left)
+    late.append(time.perf_counter() - due)
+late.sort()
+print(json.dumps({"frames": n, "median_ms": late[n // 2] * 1e3,
+                  "p99_ms": late[int(n * 0.99)] * 1e3, "p999_ms": late[int(n * 0.999)] * 1e3,
+                  "max_ms": late[-1] * 1e3}))
+"""
+
+
+def sleep_loop(cpu: int | None, seconds: float) -> subprocess.Popen:
+    """A loop that only sleeps until each 1/120 s frame is due, pinned to ``cpu``: its
+    lateness is the machine's scheduling, with no work in it."""
+    frames = int(seconds * 120)
+    cmd = [sys.executable, "-c", SLEEP_LOOP, str(-1 if cpu is None else cpu), str(frames)]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+
+
+def forward_floor(model: Path, frames: int = 1200) -> dict:
+    """The exported module's forward pass alone, one call per frame due every 1/120 s."""
+    module, meta = load_realtime(model)
+    torch.set_num_threads(1)
+    x = torch.zeros(1, meta["window"], len(meta["columns"]), dtype=torch.float64)
+    if int(meta.get("members", 1)) > 1:
+        return timed(lambda t: module.members(t), x, frames, 120.0)
+    return timed(module, x, frames, 120.0)
 
 
 def movement(n: int = 1200) -> np.ndarray:
@@ -115,12 +167,14 @@ def percentiles(values_ms: np.ndarray) -> dict:
 
 
 def run(args: argparse.Namespace, folder: Path, variant: str) -> dict:
-    model = args.model or default_model(folder, quantize=variant == "int8")
+    model = args.model or default_model(folder, variant=variant, members=args.members)
     folder.mkdir(parents=True, exist_ok=True)
+    floor = forward_floor(model)
     sink = Sink()
     sink.start()
     load_before = os.getloadavg()
     proc, address = start_service(model, folder, sink.sock.getsockname(), args.cpu)
+    sleeper = sleep_loop(args.cpu, args.seconds)
     try:
         ps = psutil.Process(proc.pid)
         cpu_before = ps.cpu_times()
@@ -134,6 +188,7 @@ def run(args: argparse.Namespace, folder: Path, variant: str) -> dict:
             proc.kill()
         sink.done.set()
         sink.join(2)
+    sleep_only = json.loads(sleeper.communicate(timeout=60)[0])
     summary = json.loads((folder / "summary.json").read_text())
     log = pd.read_csv(folder / "frames.csv")
     answered = {}
@@ -161,19 +216,35 @@ def run(args: argparse.Namespace, folder: Path, variant: str) -> dict:
         "service_cpu_percent_of_one_core": 100.0 * busy / span,
         "service_summary": summary,
         "replay": stats.summary(),
+        "forward_floor": floor,
+        "sleep_only_loop_lateness": sleep_only,
+        "kernel_drops": summary.get("kernel_drops"),
+        "live": summary.get("live"),
+        "members": args.members if variant == "ensemble" else 1,
         "goal": {"p99_ms": 2.0, "dropped": 0},
-        "goal_met": bool(percentiles(service)["p99_ms"] < 2.0 and stats.frames == len(seqs)),
+        "goal_met": bool(percentiles(service)["p99_ms"] <= 2.0 and stats.frames == len(seqs)),
         "model": str(args.model) if args.model else f"untrained {SPEC.to_dict()}",
         "service_cpu_core": args.cpu,
         "loadavg_before": load_before,
         "loadavg_after": os.getloadavg(),
         "machine": {
-            "cpu": platform.processor() or platform.machine(),
+            "cpu": cpu_model(),
             "cores": os.cpu_count(),
             "python": platform.python_version(),
             "torch": torch.__version__,
         },
     }
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), or what platform knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def main() -> None:
@@ -184,8 +255,11 @@ def main() -> None:
         "--cpu", type=int, default=(os.cpu_count() or 1) - 1, help="service core (-1: no pin)"
     )
     parser.add_argument(
-        "--variants", default="float32", help="comma-separated: float32 (exact), int8 [float32]"
+        "--variants",
+        default="float32,int8,ensemble",
+        help="comma-separated: float32 (exact), int8, ensemble [all three]",
     )
+    parser.add_argument("--members", type=int, default=3, help="ensemble members [3]")
     parser.add_argument("--spin-s", type=float, default=0.0, help="replay busy-wait before a frame")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "realtime.json")
     parser.add_argument("--keep", action="store_true", help="keep the log folder")
@@ -194,9 +268,9 @@ def main() -> None:
     if args.cpu is not None and args.cpu < 0:
         args.cpu = None
     variants = [v.strip() for v in args.variants.split(",")] if args.model is None else ["given"]
-    unknown = sorted(set(variants) - {"float32", "int8", "given"})
+    unknown = sorted(set(variants) - {"float32", "int8", "ensemble", "given"})
     if unknown:
-        parser.error(f"unknown variants {unknown}; use float32, int8")
+        parser.error(f"unknown variants {unknown}; use float32, int8, ensemble")
     result = {"runs": [run(args, folder / v, v) for v in variants]}
     if args.keep:
         result["folder"] = str(folder)
@@ -205,7 +279,8 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     keys = ("variant", "frames_sent", "frames_dropped", "service_latency", "end_to_end_latency")
-    keys += ("service_cpu_percent_of_one_core", "loadavg_before")
+    keys += ("forward_floor", "sleep_only_loop_lateness", "service_cpu_percent_of_one_core")
+    keys += ("loadavg_before",)
     print(json.dumps([{k: r[k] for k in keys} for r in result["runs"]], indent=2))
 
 

@@ -250,7 +250,7 @@ S3_EVAL_CFG = {
 S3_GENERIC_MODELS = [
     f"results/study3/models/{m}_{i}.pt" for m in S3_GENERIC for i in S3_INPUTS
 ]
-S3_TABLES = ["table_4_1", "training", "touch", "similarity"]
+S3_TABLES = ["table_4_1", "training", "touch", "similarity", "live_cases", "live_amputee"]
 
 
 def s3_movements(subject, sessions=None):
@@ -270,3 +270,63 @@ def s3_export_movements():
     """Movements the exported models are checked on: the first amputee's, else a subject's."""
     who = (S3_AMPUTEES or S3_SUBJECTS or ["none"])[0]
     return s3_movements(who, [S3_TRAIN_SESSION])[0]
+
+
+# --- study 3 through the live path ------------------------------------------------------
+S3_LIVE = S3["live"]
+S3_TEST_SESSION = S3["test_session"] or S3_TRAIN_SESSION
+S3_LIVE_CFG = {
+    "filter": config["preprocess"]["filter"],
+    "fs_hz": config["preprocess"]["fs_hz"],
+    "live": {
+        k: S3_LIVE[k]
+        for k in ("input_bound_deg", "rom_deg", "max_jump", "resync_frames", "unsure_sd_deg")
+    },
+}
+S3_ENSEMBLE = S3_LIVE["ensemble"]
+S3_MEMBERS = list(range(2, S3_ENSEMBLE["members"] + 1))
+S3_ENSEMBLE_NAME = f"{S3_ENSEMBLE['model']}_ensemble" if S3_MEMBERS else None
+S3_EXPORTS = S3["export"] + ([S3_ENSEMBLE_NAME] if S3_ENSEMBLE_NAME else [])
+S3_MODEL_DIR = {"zero_phase": "results/study3/models", "causal": "results/study3/live/models"}
+
+
+def s3_recording(subject, session):
+    """A study-3 subject's raw recording (what a live stream would carry)."""
+    from types import SimpleNamespace
+
+    keys = SimpleNamespace(protocol=S3["protocol"], subject=subject, session=session)
+    return raw_recording(keys)["recording"]
+
+
+def s3_export_sources():
+    """Model files of the exports: trained on the configured input filter; the ensemble's
+    first member is its export's own model."""
+    folder = S3_MODEL_DIR[S3_LIVE["train_filter"]]
+    files = {f"model_{n}": f"{folder}/{n}.pt" for n in S3["export"]}
+    for m in S3_MEMBERS:
+        files[f"member_{m}"] = (
+            f"results/study3/live/ensemble/{S3_LIVE['train_filter']}/"
+            f"{S3_ENSEMBLE['model']}_m{m}.pt"
+        )
+    return files
+
+
+def s3_live_subjects(names, session, sessions=None):
+    """Named inputs of subjects streamed through the live path: the raw recording of
+    ``session``, the movements of ``sessions`` (default all) and the sidecar of each."""
+    files = {}
+    for s in names:
+        files[f"recording_{s}"] = s3_recording(s, session)
+        files[f"movements_{s}"] = s3_movements(s, sessions)
+        files[f"meta_{s}"] = s3_meta(s)
+    return files
+
+
+def s3_healthy_inputs():
+    """The able-bodied subjects' movements and sidecars, named ``healthy_<kind>_<subject>``
+    (the amputee's fingertip paths are compared with their average)."""
+    return {
+        f"healthy_{kind}_{s}": path
+        for s in S3_SUBJECTS
+        for kind, path in (("movements", s3_movements(s)), ("meta", s3_meta(s)))
+    }

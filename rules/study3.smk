@@ -176,13 +176,127 @@ rule amputee_study3:
         "../workflow_scripts/amputee_study3.py"
 
 
+rule live_movements_study3:
+    input:
+        recording=lambda w: s3_recording(w.subject, w.session),
+        movements=f"results/preprocess/{S3['protocol']}/{{subject}}/{{session}}.movements.parquet",
+        code=pkg("study3_live", "realtime", "io", "preprocess", "tables"),
+    output:
+        movements="results/study3/live/movements/{subject}/{session}.movements.parquet",
+    log:
+        "results/logs/study3/live_movements_study3/{subject}/{session}.log",
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        cfg={**S3_LIVE_CFG, "inputs": S3["inputs"]},
+        importer={} if SYNTHETIC else config["data"]["importer"],
+    script:
+        "../workflow_scripts/live_movements_study3.py"
+
+
+rule live_generic_data_study3:
+    input:
+        movements=[
+            f"results/study3/live/movements/{s}/{S3_TRAIN_SESSION}.movements.parquet"
+            for s in S3_SUBJECTS
+        ],
+        code=pkg("study3", "preprocess", "tables"),
+    output:
+        g_data="results/study3/live/generic/g_data.parquet",
+        gavg_data="results/study3/live/generic/gavg_data.parquet",
+    log:
+        "results/logs/study3/live_generic_data_study3.log",
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        cfg=S3_TRAIN_CFG,
+    script:
+        "../workflow_scripts/live_generic_data_study3.py"
+
+
+rule train_live_generic_study3:
+    input:
+        data="results/study3/live/generic/{model}_data.parquet",
+        targets="results/study3/generic/{model}_data.parquet",
+        weights="results/study3/generic/weights.parquet",
+        scaling="results/study3/generic/scaling.parquet",
+        code=pkg("study3", "models", "train", "synergy", "preprocess", "tables"),
+    output:
+        models=expand(
+            "results/study3/live/models/{{model}}_{inputs}.pt", inputs=S3_INPUTS
+        ),
+        training="results/study3/live/models/{model}.training.parquet",
+        history="results/study3/live/models/{model}.history.parquet",
+    log:
+        "results/logs/study3/train_live_generic_study3/{model}.log",
+    benchmark:
+        "results/benchmarks/study3/train_live_generic_study3/{model}.tsv"
+    wildcard_constraints:
+        model="g|gavg",
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        cfg=S3_TRAIN_CFG,
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/train_live_generic_study3.py"
+
+
+rule train_member_study3:
+    input:
+        data=lambda w: (
+            f"results/study3/live/generic/{w.model}_data.parquet"
+            if w.filter == "causal"
+            else f"results/study3/generic/{w.model}_data.parquet"
+        ),
+        targets="results/study3/generic/{model}_data.parquet",
+        weights="results/study3/generic/weights.parquet",
+        scaling="results/study3/generic/scaling.parquet",
+        code=pkg("study3", "models", "train", "synergy", "preprocess", "tables"),
+    output:
+        model="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.pt",
+        training="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.training.parquet",
+    log:
+        "results/logs/study3/train_member_study3/{filter}/{model}_{inputs}_m{member}.log",
+    benchmark:
+        "results/benchmarks/study3/train_member_study3/{filter}/{model}_{inputs}_m{member}.tsv"
+    wildcard_constraints:
+        filter="zero_phase|causal",
+        model="g|gavg",
+        inputs="|".join(S3_INPUTS),
+        member="[0-9]+",
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        cfg=S3_TRAIN_CFG,
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/train_member_study3.py"
+
+
 rule export_study3:
     input:
-        models=[f"results/study3/models/{n}.pt" for n in S3["export"]],
+        unpack(lambda w: s3_export_sources()),
         movements=s3_export_movements(),
-        code=pkg("study3", "study3_eval", "realtime", "tables"),
+        code=pkg("study3", "study3_eval", "study3_live", "realtime", "tables"),
     output:
-        models=[f"results/study3/export/{n}.ts" for n in S3["export"]],
+        models=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
         check="results/study3/export/check.parquet",
     log:
         "results/logs/study3/export_study3.log",
@@ -193,9 +307,91 @@ rule export_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg={"export": S3["export"]},
+        cfg={
+            **S3_LIVE_CFG,
+            "export": S3["export"],
+            "exports": S3_EXPORTS,
+            "ensemble": S3_ENSEMBLE_NAME,
+            "members": S3_MEMBERS,
+            "train_filter": S3_LIVE["train_filter"],
+        },
     script:
         "../workflow_scripts/export_study3.py"
+
+
+rule live_study3:
+    input:
+        unpack(lambda w: s3_live_subjects(S3_SUBJECTS, S3_TEST_SESSION)),
+        zero_phase=[f"results/study3/models/{n}.pt" for n in S3["export"]],
+        causal=[f"results/study3/live/models/{n}.pt" for n in S3["export"]],
+        exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
+        code=pkg("study3_live", "study3", "study3_eval", "study3_reach", "realtime", "tables"),
+    output:
+        zero_phase=[f"results/study3/live/export/zero_phase/{n}.ts" for n in S3["export"]],
+        causal=[f"results/study3/live/export/causal/{n}.ts" for n in S3["export"]],
+        scores="results/study3/live/scores.parquet",
+        cases="results/study3/live/cases.parquet",
+        delay="results/study3/live/delay.parquet",
+        ensemble="results/study3/live/ensemble.parquet",
+    log:
+        "results/logs/study3/live_study3.log",
+    benchmark:
+        "results/benchmarks/study3/live_study3.tsv"
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        cfg={
+            **S3_SPLIT,
+            **S3_LIVE_CFG,
+            "arm": S3["arm"],
+            "fixed_arm": S3["fixed_arm"],
+            "radius_m": S3["touch_radius_m"],
+            "subjects": S3_SUBJECTS,
+            "export": S3["export"],
+            "exports": S3_EXPORTS,
+            "ensemble": S3_ENSEMBLE_NAME,
+        },
+        importer={} if SYNTHETIC else config["data"]["importer"],
+    script:
+        "../workflow_scripts/live_study3.py"
+
+
+rule amputee_live_study3:
+    input:
+        unpack(
+            lambda w: s3_live_subjects([w.subject], S3_TRAIN_SESSION, [S3_TRAIN_SESSION])
+        ),
+        unpack(lambda w: s3_healthy_inputs()),
+        exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
+        code=pkg("study3_live", "study3_eval", "study3_reach", "realtime", "tables"),
+    output:
+        touch="results/study3/live/amputee/{subject}/touch.parquet",
+        similarity="results/study3/live/amputee/{subject}/similarity.parquet",
+    log:
+        "results/logs/study3/amputee_live_study3/{subject}.log",
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        cfg={
+            **S3_SPLIT,
+            **S3_LIVE_CFG,
+            "arm": S3["arm"],
+            "fixed_arm": S3["fixed_arm"],
+            "radius_m": S3["touch_radius_m"],
+            "subjects": S3_SUBJECTS,
+            "exports": S3_EXPORTS,
+        },
+        importer={} if SYNTHETIC else config["data"]["importer"],
+    script:
+        "../workflow_scripts/amputee_live_study3.py"
 
 
 rule summarise_study3:
@@ -207,6 +403,13 @@ rule summarise_study3:
         amputee_touch=[f"results/study3/amputee/{s}/touch.parquet" for s in S3_AMPUTEES],
         similarity=[
             f"results/study3/amputee/{s}/similarity.parquet" for s in S3_AMPUTEES
+        ],
+        live_cases="results/study3/live/cases.parquet",
+        live_delay="results/study3/live/delay.parquet",
+        live_ensemble="results/study3/live/ensemble.parquet",
+        live_touch=[f"results/study3/live/amputee/{s}/touch.parquet" for s in S3_AMPUTEES],
+        live_similarity=[
+            f"results/study3/live/amputee/{s}/similarity.parquet" for s in S3_AMPUTEES
         ],
         code=pkg("study3_summary", "tables"),
     output:
@@ -235,6 +438,7 @@ rule summarise_study3:
             "synthetic": SYNTHETIC,
             "radius_m": S3["touch_radius_m"],
             "amputees": S3_AMPUTEES,
+            "train_filter": S3_LIVE["train_filter"],
         },
     script:
         "../workflow_scripts/summarise_study3.py"

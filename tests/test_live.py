@@ -391,3 +391,35 @@ def test_needed_frames_give_the_same_answers(models):
     np.testing.assert_allclose(part.loc[needed, cols], full.loc[needed, cols], atol=1e-9)
     assert part.loc[~needed, "el_x"].isna().all()
     assert part["status"].tolist() == full["status"].tolist()
+
+
+def test_live_movements_carry_the_causally_filtered_inputs():
+    from synergy_elbow.study3_live import frame_index, live_movements
+
+    n = 600
+    raw = _reach(n)
+    recording = pd.DataFrame(raw, columns=COLUMNS).assign(
+        time_s=np.arange(n) / 120.0, el_x=1.0, el_y=2.0
+    )
+    rows = np.arange(200, 320)
+    movements = pd.DataFrame(
+        {
+            "movement": 0,
+            "sample": np.arange(len(rows)),
+            "time_s": (rows - 200) / 120.0,
+            "onset_s": 200 / 120.0,
+            "sh_x": 0.0,
+            "sh_y": 0.0,
+            "sh_z": 0.0,
+            "el_x": 5.0,
+            "el_y": 6.0,
+        }
+    )
+    np.testing.assert_array_equal(frame_index(recording, movements, fs_hz=120.0), rows)
+    live = live_movements(movements, recording, columns=COLUMNS, rules=LiveConfig())
+    causal = butterworth_lowpass(raw, cutoff_hz=10.0, order=6, fs_hz=120.0, zero_phase=False)
+    np.testing.assert_allclose(live[COLUMNS].to_numpy(), causal[rows], atol=1e-9)
+    assert (live["el_x"] == 5.0).all() and (live["el_y"] == 6.0).all()
+    shifted = movements.assign(onset_s=200.5 / 120.0)
+    with pytest.raises(ValueError, match="off every frame"):
+        frame_index(recording, shifted, fs_hz=120.0)

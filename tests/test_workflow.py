@@ -68,9 +68,20 @@ EXPECTED = {
     "amputee_study3": 1,
     "export_study3": 1,
     "summarise_study3": 1,
+    "live_movements_study3": 2,
+    "live_generic_data_study3": 1,
+    "train_live_generic_study3": 2,
+    "train_member_study3": 2,
+    "live_study3": 1,
+    "amputee_live_study3": 1,
 }
 # nested MLflow runs: one per trained model of the grid jobs
-NESTED = {"train_study1": 3 * 2 * 2, "train_pmodels_study3": 2, "train_generic_study3": 2}
+NESTED = {
+    "train_study1": 3 * 2 * 2,
+    "train_pmodels_study3": 2,
+    "train_generic_study3": 2,
+    "train_live_generic_study3": 2,
+}
 
 
 def planned(workdir: Path, *args: str, configfile: Path | None = None) -> dict[str, int]:
@@ -233,6 +244,23 @@ def test_tables_and_summary_are_sane(ran):
     assert "A01" in set(touch["subject"])
     summary = (study / "summary.md").read_text()
     assert "synthetic" in summary and "23.24 %" in summary and "amputee" in summary
+    assert "Through the live path" in summary and "delay" in summary
+    cases = pd.read_parquet(study / "live/cases.parquet")
+    assert sorted(set(cases["case"])) == ["a", "b", "c"] and len(cases) == 3 * 4
+    assert np.isfinite(cases["rmse_deg"]).all() and (cases["rmse_deg"] > 0).all()
+    live_touch = pd.read_parquet(study / "live/amputee/A01/touch.parquet")
+    assert set(live_touch["model"]) == {
+        "g_3dof",
+        "g_6dof",
+        "gavg_3dof",
+        "gavg_6dof",
+        "g_6dof_ensemble",
+    }
+    ensemble = pd.read_parquet(study / "live/ensemble.parquet")
+    assert (
+        int(ensemble["members"].iloc[0]) == 3
+        and -1 <= ensemble["spearman_spread_error"].iloc[0] <= 1
+    )
     figures = ("evaluation/traces.png", "evaluation/fingertip.png", "amputee/A01/fingertip.png")
     for figure in figures:
         assert (study / figure).stat().st_size > 10_000
@@ -251,6 +279,9 @@ def test_exported_model_serves_the_amputee(ran):
     received = replay_through(study / "g_6dof.ts", frames)
     assert [r.seq for r in received] == list(range(len(frames)))
     assert all(r.status == "ok" and np.isfinite(r.values).all() for r in received)
+    assert meta["live"]["filter"] and meta["trained_on"] == "causal"
+    ensemble, ens_meta = load_realtime(study / "g_6dof_ensemble.ts")
+    assert ens_meta["members"] == 3 and ensemble.members(window).shape == (1, 3, 2)
 
 
 def test_second_run_does_nothing(ran):

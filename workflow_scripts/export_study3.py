@@ -1,23 +1,36 @@
-"""Rule export_study3: generic models to TorchScript for the real-time service (SPEC §8)."""
+"""Rule export_study3: generic models (and the ensemble) to TorchScript for the service."""
 
 import pandas as pd
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.study3_eval import export_checked
+from synergy_elbow.study3_live import live_meta, live_rules
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run
+
+
+def _sources(smk, name: str) -> list[str]:
+    cfg = smk.params.cfg
+    if name != cfg["ensemble"]:
+        return [getattr(smk.input, f"model_{name}")]
+    base = name.removesuffix("_ensemble")
+    return [getattr(smk.input, f"model_{base}")] + [
+        getattr(smk.input, f"member_{m}") for m in cfg["members"]
+    ]
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg = smk.params.cfg
     movements = read_table(smk.input.movements, "movements")
+    live = live_meta(live_rules(cfg))
     rows = [
-        export_checked(model, out, movements, name=name)
-        for name, model, out in zip(cfg["export"], smk.input.models, smk.output.models, strict=True)
+        export_checked(_sources(smk, name), out, movements, name=name, live=live)
+        for name, out in zip(cfg["exports"], smk.output.models, strict=True)
     ]
     table = pd.DataFrame(rows)
-    write_table(table, smk.output.check, "study3_export", config=cfg, inputs=smk.input.models)
+    sources = [p for n in cfg["exports"] for p in _sources(smk, n)]
+    write_table(table, smk.output.check, "study3_export", config=cfg, inputs=sources)
     log_run(
         stage="study3",
         rule="export_study3",

@@ -6,6 +6,8 @@ import pandas as pd
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.study3_summary import (
+    live_amputee_table,
+    live_markdown,
     similarity_table,
     summary_markdown,
     table_4_1,
@@ -25,11 +27,21 @@ def main(smk) -> None:
     similarity = pd.DataFrame()
     if inp.similarity:
         similarity = read_tables(inp.similarity, "study3_similarity")
+    amputee_touch = touch[touch["subject"].isin(cfg["amputees"])]
+    live_touch, live_similarity = pd.DataFrame(), pd.DataFrame()
+    if inp.live_touch:
+        live_touch = read_tables(inp.live_touch, "study3_live_touch")
+        live_similarity = read_tables(inp.live_similarity, "study3_similarity")
+    cases = read_table(inp.live_cases, "study3_live_cases")
     tables = {
         "table_4_1": table_4_1(metrics),
         "training": training_table(read_tables(inp.training, "study3_training"), metrics),
         "touch": touch_table(touch),
         "similarity": similarity_table(similarity),
+        "live_cases": cases,
+        "live_amputee": live_amputee_table(live_touch, amputee_touch, live_similarity)
+        if not live_touch.empty
+        else pd.DataFrame(columns=["subject", "model"]),
     }
     out_dir = Path(smk.output.markdown).parent
     for name, table in tables.items():
@@ -40,7 +52,14 @@ def main(smk) -> None:
     summary = summary_markdown(
         tables, synthetic=cfg["synthetic"], radius_m=cfg["radius_m"], amputees=cfg["amputees"]
     )
-    write_text(summary, smk.output.summary)
+    live = live_markdown(
+        cases,
+        read_table(inp.live_delay, "study3_live_delay"),
+        read_table(inp.live_ensemble, "study3_ensemble"),
+        tables["live_amputee"],
+        train_filter=cfg["train_filter"],
+    )
+    write_text(summary + "\n".join(live) + "\n", smk.output.summary)
     mean = tables["table_4_1"].set_index("subject").loc["mean"]
     log_run(
         stage="study3",

@@ -227,22 +227,35 @@ def amputee_validation(
     }
 
 
-def export_checked(model_path: str, out_path: str, movements: pd.DataFrame, *, name: str) -> dict:
-    """Export a model to TorchScript and compare the exported module (degrees in, degrees
-    out) with the offline prediction on the first of ``movements``; one ``study3_export``
-    row."""
+def export_checked(
+    model_paths: Sequence[str],
+    out_path: str,
+    movements: pd.DataFrame,
+    *,
+    name: str,
+    live: Mapping | None = None,
+) -> dict:
+    """Export a model (or, with several files, their ensemble) to TorchScript with the live
+    path's rules and compare the exported module (degrees in, degrees out) with the offline
+    prediction (the members' mean) on the first of ``movements``; one ``study3_export`` row."""
     import torch
 
-    from synergy_elbow.realtime.export import export_torchscript, load_realtime
+    from synergy_elbow.realtime.export import export_ensemble, export_torchscript, load_realtime
     from synergy_elbow.train import make_windows
 
-    export_torchscript(model_path, out_path)
+    if len(model_paths) == 1:
+        export_torchscript(model_paths[0], out_path, live=live)
+    else:
+        export_ensemble(model_paths, out_path, live=live)
     module, meta = load_realtime(out_path)
-    model, extra, _ = model_keys(model_path)
     first = movements[movements["movement"] == movements["movement"].min()]
-    ordered, offline = predict_elbow(model, extra, first)
+    offline = []
+    for path in model_paths:
+        model, extra, _ = model_keys(path)
+        ordered, elbow = predict_elbow(model, extra, first)
+        offline.append(elbow)
     X, _, _ = make_windows([ordered[meta["columns"]].to_numpy(float)], None, window=meta["window"])
     with torch.inference_mode():
         online = module(torch.from_numpy(X.astype("float64"))).numpy()
-    diff = float(abs(online - offline).max())
+    diff = float(abs(online - np.mean(offline, axis=0)).max())
     return {"name": name, "n_frames": int(len(X)), "max_abs_diff_deg": diff}

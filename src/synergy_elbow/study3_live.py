@@ -13,6 +13,8 @@ measured shoulder and the predicted elbow give:
 The amputee's recordings are streamed the same way through every workflow export.
 """
 
+import logging
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -34,6 +36,8 @@ from synergy_elbow.study3_eval import (
     similarity_rows,
 )
 from synergy_elbow.study3_reach import touches
+
+log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 CASES = {
@@ -108,9 +112,11 @@ def live_elbow(
 ) -> tuple[FloatArray, pd.DataFrame]:
     """The live path's answer (deg) at each of ``rows`` and the whole stream table."""
     frames = recording[list(meta["columns"])].to_numpy(float)
-    stream = stream_recording(module, meta, frames, cfg=rules, rate_hz=rules.fs_hz)
     idx = frame_index(recording, rows, fs_hz=rules.fs_hz)
-    return stream[list(ELBOW)].ffill().to_numpy(float)[idx], stream.iloc[idx]
+    needed = np.zeros(len(frames), dtype=bool)
+    needed[idx] = True
+    stream = stream_recording(module, meta, frames, cfg=rules, rate_hz=rules.fs_hz, needed=needed)
+    return stream[list(ELBOW)].to_numpy(float)[idx], stream.iloc[idx]
 
 
 @dataclass(frozen=True)
@@ -237,9 +243,77 @@ def amputee_live(
         tips = _paths(amputee.subject, ordered, elbow)
         found = touches(tips, amputee.subject.targets, radius_m=radius_m)
         touch.append(found.assign(model=name, subject=amputee.subject.name, path="live"))
-        similarity += similarity_rows(tips, average, model=name, subject=amputee.subject.name)
+        similarity += similarity_rows(
+            tips, average, model=name, inputs="live", subject=amputee.subject.name
+        )
     reference = healthy_similarity(healthy).assign(model="measured")
     return {
         "touch": pd.concat(touch, ignore_index=True),
         "similarity": pd.concat([pd.DataFrame(similarity), reference], ignore_index=True),
+    }
+
+
+def read_recording(path: str, *, fs_hz: float, importer: Mapping) -> pd.DataFrame:
+    """A raw recording as the live stream would carry it (no check, no filter: a missing
+    value is a bad frame), through the project's importer."""
+    from synergy_elbow.io import load_recording
+    from synergy_elbow.io.folder import load_options
+
+    return load_recording(path, fs_hz=fs_hz, **load_options(dict(importer or {})))
+
+
+def live_subject(smk_input, name: str, *, cfg: Mapping, importer: Mapping) -> LiveSubject:
+    """A subject's named rule inputs (``recording_<s>``, ``movements_<s>``, ``meta_<s>``)
+    as a :class:`LiveSubject` (test movements as ``study3_eval.load_subject`` splits them)."""
+    from synergy_elbow.study3_eval import load_subject
+
+    movements = getattr(smk_input, f"movements_{name}")
+    paths = [movements] if isinstance(movements, str) else list(movements)
+    subject = load_subject(name, paths, getattr(smk_input, f"meta_{name}"), cfg=cfg)
+    recording = read_recording(
+        getattr(smk_input, f"recording_{name}"), fs_hz=cfg["fs_hz"], importer=importer
+    )
+    return LiveSubject(subject, recording)
+
+
+def live_evaluation(
+    sources: Mapping[str, tuple[str, str]],
+    exports: Mapping[str, tuple[str, str]],
+    subjects: Sequence[LiveSubject],
+    *,
+    rules: LiveConfig,
+    radius_m: float,
+    ensemble: tuple[str, str] | None = None,
+) -> dict[str, pd.DataFrame]:
+    """Cases a-c of every export name (``sources``: zero-phase and causal model files;
+    ``exports``: where their TorchScript files go), the filter delays, and (``ensemble``:
+    the ensemble export and its first member's export) the ensemble's measures."""
+    from synergy_elbow.realtime.export import export_torchscript, load_realtime
+
+    meta = live_meta(rules)
+    parts = []
+    for name, (zero, causal) in sources.items():
+        start = time.perf_counter()
+        zero_ts, causal_ts = exports[name]
+        export_torchscript(zero, zero_ts, live=meta)
+        export_torchscript(causal, causal_ts, live=meta)
+        parts.append(
+            case_scores(
+                name, (zero, zero_ts), (causal, causal_ts), subjects, rules=rules, radius_m=radius_m
+            )
+        )
+        took = time.perf_counter() - start
+        log.info("%s: cases a-c on %d subjects, %.1f s", name, len(subjects), took)
+    scores = pd.concat(parts, ignore_index=True)
+    measures = pd.DataFrame(columns=["members"])
+    if ensemble is not None:
+        found = ensemble_measures(
+            load_realtime(ensemble[0]), load_realtime(ensemble[1]), subjects, rules=rules
+        )
+        measures = pd.DataFrame([found])
+    return {
+        "scores": scores,
+        "cases": case_table(scores),
+        "delay": filter_delays(rules),
+        "ensemble": measures,
     }

@@ -171,6 +171,99 @@ def summary_markdown(
     return "\n".join(lines) + "\n"
 
 
+def live_amputee_table(
+    live_touch: pd.DataFrame, offline_touch: pd.DataFrame, live_similarity: pd.DataFrame
+) -> pd.DataFrame:
+    """Per amputee and export: targets touched and path r through the live path beside the
+    offline (zero-phase) touches of the same model."""
+    live = (
+        live_touch.groupby(["subject", "model"])
+        .agg(
+            movements=("touched", "size"),
+            touched_live=("touched", "sum"),
+            closest_live_mean_m=("closest_m", "mean"),
+        )
+        .reset_index()
+    )
+    off = offline_touch.assign(model=offline_touch["model"] + "_" + offline_touch["inputs"])
+    off = off.groupby(["subject", "model"]).agg(touched_offline=("touched", "sum")).reset_index()
+    out = live.merge(off, on=["subject", "model"], how="left")
+    if not live_similarity.empty:
+        sim = live_similarity[live_similarity["inputs"] == "live"]
+        wide = sim.pivot_table(index=["subject", "model"], columns="axis", values="r")
+        wide.columns = [f"r_{a}_live" for a in wide.columns]
+        out = out.merge(wide.reset_index(), on=["subject", "model"], how="left")
+    for c in ("touched_live", "touched_offline"):
+        out[c] = out[c].astype("float").round().astype("Int64")
+    return out
+
+
+def live_markdown(
+    cases: pd.DataFrame,
+    delay: pd.DataFrame,
+    ensemble: pd.DataFrame,
+    amputee: pd.DataFrame,
+    *,
+    train_filter: str,
+) -> list[str]:
+    """The live-path section of the summary: cases a-c, the filter delay, the ensemble,
+    the amputee through the live path."""
+    wide = cases.pivot_table(index="model", columns="case", values=["rmse_deg", "touched"])
+    n = cases.groupby("model")["movements"].first()
+    lines = [
+        "",
+        "## Through the live path",
+        "",
+        "Held-out RMSE (degrees, mean of el_x and el_y over the able-bodied subjects) and "
+        "targets touched, per exported model: (a) zero-phase training and zero-phase test "
+        "(the offline number above); (b) zero-phase training, the recording streamed through "
+        "the live path (causal low-pass, 10-frame window, bad-frame rules); (c) training on "
+        "the live path's causally filtered inputs, streamed likewise.",
+        "",
+        "| export | (a) RMSE | (b) RMSE | (c) RMSE | (a) touched | (b) touched | (c) touched |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for model in wide.index:
+        r, t, of = wide.loc[model, "rmse_deg"], wide.loc[model, "touched"], n[model]
+        lines.append(
+            f"| {model} | {r['a']:.2f}° | {r['b']:.2f}° | {r['c']:.2f}° | "
+            f"{t['a']:.0f} of {of} | {t['b']:.0f} of {of} | {t['c']:.0f} of {of} |"
+        )
+    d = dict(zip(delay["frequency_hz"], delay["delay_ms"], strict=True))
+    lines += [
+        "",
+        "The causal filter's delay: "
+        + ", ".join(f"{v:.1f} ms at {f:g} Hz" for f, v in d.items())
+        + f". The workflow's exports are trained on `{train_filter}` inputs "
+        "(`study3.live.train_filter`).",
+    ]
+    if not ensemble.empty:
+        e = ensemble.iloc[0]
+        lines += [
+            "",
+            f"Ensemble of {int(e['members'])} ({e.get('model', 'the ensemble export')}) through "
+            f"the live path: RMSE {e['rmse_deg_ensemble']:.2f}° vs {e['rmse_deg_single']:.2f}° "
+            f"for its first member alone; Spearman r between the spread and the absolute error "
+            f"over {int(e['frames'])} held-out frames {e['spearman_spread_error']:.2f}; median "
+            f"spread {e['spread_median_deg']:.2f}°, 95th percentile {e['spread_p95_deg']:.2f}°.",
+        ]
+    if not amputee.empty:
+        lines += ["", "The amputee through the live path (offline touches beside):", ""]
+        for row in amputee.itertuples(index=False):
+            off = "n/a" if pd.isna(row.touched_offline) else f"{row.touched_offline}"
+            lines.append(
+                f"* amputee {row.subject}, {row.model}: touched {row.touched_live} of "
+                f"{row.movements} through the live path (offline {off}), mean closest "
+                f"{row.closest_live_mean_m * 100:.1f} cm"
+                + (
+                    f", path r {row.r_x_live:.2f} / {row.r_y_live:.2f} / {row.r_z_live:.2f}"
+                    if hasattr(row, "r_x_live")
+                    else ""
+                )
+            )
+    return lines
+
+
 def tables_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
     """Every study-3 table, readable."""
     titles = {
@@ -178,6 +271,8 @@ def tables_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
         "training": "Training cost and accuracy of every model kind",
         "touch": "Targets touched (closest fingertip approach per movement)",
         "similarity": "Fingertip path vs the healthy average, Pearson r",
+        "live_cases": "Through the live path: held-out RMSE and touches, cases a-c",
+        "live_amputee": "The amputee through the live path",
     }
     text = ["# Study 3 tables", ""]
     for key, title in titles.items():

@@ -1,0 +1,40 @@
+"""Rule amputee_live_study3: the amputee's recordings through every export's live path."""
+
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study3_eval import load_subject
+from synergy_elbow.study3_live import amputee_live, live_rules, live_subject
+from synergy_elbow.tables import write_table
+from synergy_elbow.tracking import log_run
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, inp, subject = smk.params.cfg, smk.input, smk.wildcards.subject
+    amputee = live_subject(inp, subject, cfg=cfg, importer=smk.params.importer)
+    healthy = [
+        load_subject(
+            s,
+            list(getattr(inp, f"healthy_movements_{s}")),
+            getattr(inp, f"healthy_meta_{s}"),
+            cfg=cfg,
+        )
+        for s in cfg["subjects"]
+    ]
+    exports = dict(zip(cfg["exports"], inp.exports, strict=True))
+    result = amputee_live(
+        exports, amputee, healthy, rules=live_rules(cfg), radius_m=cfg["radius_m"]
+    )
+    write_table(result["touch"], smk.output.touch, "study3_live_touch", config=cfg)
+    write_table(result["similarity"], smk.output.similarity, "study3_similarity", config=cfg)
+    touched = result["touch"].groupby("model")["touched"].sum()
+    log_run(
+        stage="study3",
+        rule="amputee_live_study3",
+        wildcards={"subject": subject},
+        params=cfg,
+        metrics={f"touched.{m}": float(v) for m, v in touched.items()},
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)

@@ -1,0 +1,28 @@
+"""Rule live_generic_data_study3: the G / G-AVG data with the live path's filtered inputs."""
+
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study3 import generic_data, split
+from synergy_elbow.tables import read_table, write_table
+from synergy_elbow.tracking import log_run
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg = smk.params.cfg
+    trains = {}
+    for subject, path in zip(cfg["subjects"], smk.input.movements, strict=True):
+        trains[subject] = split(read_table(path, "movements"), cfg=cfg)[0]
+    _, g_data, avg_data = generic_data(trains, cfg=cfg)  # the space is the zero-phase one
+    out, inputs = smk.output, smk.input.movements
+    write_table(g_data, out.g_data, "movements", config=cfg, inputs=inputs)
+    write_table(avg_data, out.gavg_data, "movements", config=cfg, inputs=inputs)
+    log_run(
+        stage="study3",
+        rule="live_generic_data_study3",
+        params=cfg,
+        metrics={"g_rows": len(g_data), "gavg_rows": len(avg_data)},
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)

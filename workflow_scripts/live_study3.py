@@ -1,0 +1,51 @@
+"""Rule live_study3: every exported model through the live path, three cases (issue 11)."""
+
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.study3_live import live_evaluation, live_rules, live_subject
+from synergy_elbow.tables import write_table
+from synergy_elbow.tracking import log_run
+
+SCHEMAS = {
+    "scores": "study3_live_scores",
+    "cases": "study3_live_cases",
+    "delay": "study3_live_delay",
+    "ensemble": "study3_ensemble",
+}
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, inp, out = smk.params.cfg, smk.input, smk.output
+    importer = smk.params.importer
+    subjects = [live_subject(inp, s, cfg=cfg, importer=importer) for s in cfg["subjects"]]
+    names = cfg["export"]
+    sources = dict(zip(names, zip(inp.zero_phase, inp.causal, strict=True), strict=True))
+    exports = dict(zip(names, zip(out.zero_phase, out.causal, strict=True), strict=True))
+    ensemble = None
+    if cfg["ensemble"]:
+        ts = dict(zip(cfg["exports"], inp.exports, strict=True))
+        ensemble = (ts[cfg["ensemble"]], ts[cfg["ensemble"].removesuffix("_ensemble")])
+    tables = live_evaluation(
+        sources,
+        exports,
+        subjects,
+        rules=live_rules(cfg),
+        radius_m=cfg["radius_m"],
+        ensemble=ensemble,
+    )
+    for key, schema in SCHEMAS.items():
+        write_table(tables[key], getattr(out, key), schema, config=cfg)
+    cases = tables["cases"]
+    log_run(
+        stage="study3",
+        rule="live_study3",
+        params=cfg,
+        metrics={
+            **{f"rmse_deg.{r.model}.{r.case}": float(r.rmse_deg) for r in cases.itertuples()},
+            **{f"touched.{r.model}.{r.case}": float(r.touched) for r in cases.itertuples()},
+        },
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)
