@@ -21,6 +21,7 @@ include: "rules/synergies.smk"
 include: "rules/study1.smk"
 include: "rules/study2.smk"
 include: "rules/study3.smk"
+include: "rules/closed_loop.smk"
 
 
 onstart:
@@ -36,3 +37,4 @@ rule all:
         rules.study1.input,
         rules.study2.input,
         rules.study3.input,
+        rules.closed_loop.input,

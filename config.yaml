@@ -440,6 +440,62 @@ study3:
   export: ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"]
   # subject of the trace and fingertip figures; null = the first
   trace_subject: null
+  # the closed-loop virtual amputee (docs/closed_loop.md)
+  closed_loop:
+    # episodes per condition, subject and target
+    repetitions: 1
+    # visual feedback delay, s (literature: 0.10-0.15)
+    feedback_delay_s: 0.12
+    # interval of visually guided re-planning, s
+    replan_s: 0.1
+    # feedback gain onto the planned fingertip path, 1/s
+    gain_per_s: 4.0
+    # damped-least-squares damping of the shoulder Jacobian, m
+    damping_m: 0.05
+    # shoulder angular speed limit per joint, deg/s
+    max_speed_deg_s: 180.0
+    # shortest re-planned (corrective) movement, s
+    min_correction_s: 0.3
+    # signal-dependent motor noise, SD as a fraction of a step
+    motor_noise: 0.05
+    # white noise on the streamed angles (IMU jitter), deg
+    sensor_noise_deg: 0.1
+    # first-order lag of the prosthetic elbow's motor, s (0: none)
+    actuator_tau_s: 0.1
+    # a reach not touched by then failed, s
+    time_limit_s: 4.0
+    # time at the target after the touch, s
+    hold_s: 0.25
+    # longest return to rest, s
+    return_limit_s: 3.0
+    # end-of-reach window checked for oscillation, s
+    settle_window_s: 1.0
+    # an elbow swing larger than this counts as a reversal, deg
+    swing_deg: 0.5
+    # rest frames streamed before the target appears, s
+    warmup_s: 0.5
+    # subject of the animation and path figure; null = the first
+    animation_subject: null
+  # the live path (docs/realtime.md): training filter of the exports, frame rules of the service, the ensemble
+  live:
+    # inputs the exported generic models are trained on: zero_phase = the offline study's sosfiltfilt; causal = low-passed as the live path does (docs/study3.md: chosen by measurement)
+    train_filter: "causal"
+    # an input angle beyond ±this is a bad frame (out_of_range), deg
+    input_bound_deg: 360.0
+    # range of motion the answers are clamped to, deg (AAOS: pronation/supination 80, flexion 0-150)
+    rom_deg: {"el_x": [-80.0, 80.0], "el_y": [0.0, 150.0]}
+    # a seq more than this ahead is a stray (seq_jump), frames (1 s)
+    max_jump: 120
+    # consecutive frames of a new numbering that restart the stream
+    resync_frames: 3
+    # ensemble spread (SD, either DOF) above which an answer is sent as unsure, deg; null = never
+    unsure_sd_deg: null
+    # the ensemble export (a confidence)
+    ensemble:
+      # export whose ensemble is trained (<g|gavg>_<input set>)
+      model: "g_6dof"
+      # models trained with different seeds in the ensemble export <model>_ensemble.ts; 1 = no ensemble (docs/study3.md: 1, chosen by measurement)
+      members: 1
 # tracking
 mlflow:
   # MLflow tracking URI; null = sqlite store results/mlflow/mlflow.db (absolute path), or an http:// tracking server

@@ -330,3 +330,10 @@ def s3_healthy_inputs():
         for s in S3_SUBJECTS
         for kind, path in (("movements", s3_movements(s)), ("meta", s3_meta(s)))
     }
+
+
+# --- closed loop ---------------------------------------------------------------------------
+S3_CLOSED_LOOP = S3_SUBJECTS + S3_AMPUTEES
+S3_ANIMATED = S3["closed_loop"]["animation_subject"] or (
+    S3_CLOSED_LOOP[0] if S3_CLOSED_LOOP else "none"
+)

@@ -45,6 +45,8 @@ TINY = {
     "study3": {
         "network": {"conv_channels": 8, "lstm_hidden": 16},
         "training": {"epochs": 4, "min_epochs": 1, "patience": 2},
+        "live": {"ensemble": {"members": 3}},
+        "closed_loop": {"time_limit_s": 2.0, "return_limit_s": 1.0},
     },
 }
 EXPECTED = {
@@ -74,6 +76,8 @@ EXPECTED = {
     "train_member_study3": 2,
     "live_study3": 1,
     "amputee_live_study3": 1,
+    "closed_loop_study3": 3,
+    "summarise_closed_loop_study3": 1,
 }
 # nested MLflow runs: one per trained model of the grid jobs
 NESTED = {

@@ -328,11 +328,11 @@ class EnsembleConfig(_Strict):
         "g_6dof", description="export whose ensemble is trained (<g|gavg>_<input set>)"
     )
     members: int = Field(
-        3,
+        1,
         ge=1,
         le=10,
         description="models trained with different seeds in the ensemble export "
-        "<model>_ensemble.ts; 1 = no ensemble (docs/study3.md: chosen by measurement)",
+        "<model>_ensemble.ts; 1 = no ensemble (docs/study3.md: 1, chosen by measurement)",
     )
 
 
@@ -373,6 +373,50 @@ class LiveConfig(_Strict):
             if not lo < hi:
                 raise ValueError(f"rom_deg.{name}: expected lo < hi, got {lo}, {hi}")
         return self
+
+
+class ClosedLoopConfig(_Strict):
+    repetitions: int = Field(1, ge=1, description="episodes per condition, subject and target")
+    feedback_delay_s: float = Field(
+        0.12, ge=0, le=0.5, description="visual feedback delay, s (literature: 0.10-0.15)"
+    )
+    replan_s: float = Field(0.1, gt=0, description="interval of visually guided re-planning, s")
+    gain_per_s: float = Field(
+        4.0, ge=0, description="feedback gain onto the planned fingertip path, 1/s"
+    )
+    damping_m: float = Field(
+        0.05, gt=0, description="damped-least-squares damping of the shoulder Jacobian, m"
+    )
+    max_speed_deg_s: float = Field(
+        180.0, gt=0, description="shoulder angular speed limit per joint, deg/s"
+    )
+    min_correction_s: float = Field(
+        0.3, gt=0, description="shortest re-planned (corrective) movement, s"
+    )
+    motor_noise: float = Field(
+        0.05, ge=0, description="signal-dependent motor noise, SD as a fraction of a step"
+    )
+    sensor_noise_deg: float = Field(
+        0.1, ge=0, description="white noise on the streamed angles (IMU jitter), deg"
+    )
+    actuator_tau_s: float = Field(
+        0.1, ge=0, description="first-order lag of the prosthetic elbow's motor, s (0: none)"
+    )
+    time_limit_s: float = Field(4.0, gt=0, description="a reach not touched by then failed, s")
+    hold_s: float = Field(0.25, ge=0, description="time at the target after the touch, s")
+    return_limit_s: float = Field(3.0, gt=0, description="longest return to rest, s")
+    settle_window_s: float = Field(
+        1.0, gt=0, description="end-of-reach window checked for oscillation, s"
+    )
+    swing_deg: float = Field(
+        0.5, gt=0, description="an elbow swing larger than this counts as a reversal, deg"
+    )
+    warmup_s: float = Field(
+        0.5, ge=0, description="rest frames streamed before the target appears, s"
+    )
+    animation_subject: str | None = Field(
+        None, description="subject of the animation and path figure; null = the first"
+    )
 
 
 class Study3Config(_Strict):
@@ -446,6 +490,10 @@ class Study3Config(_Strict):
     )
     trace_subject: str | None = Field(
         None, description="subject of the trace and fingertip figures; null = the first"
+    )
+    closed_loop: ClosedLoopConfig = Field(
+        default_factory=ClosedLoopConfig,
+        description="the closed-loop virtual amputee (docs/closed_loop.md)",
     )
     live: LiveConfig = Field(
         default_factory=LiveConfig,

@@ -248,12 +248,17 @@ def live_markdown(
             f"spread {e['spread_median_deg']:.2f}°, 95th percentile {e['spread_p95_deg']:.2f}°.",
         ]
     if not amputee.empty:
-        lines += ["", "The amputee through the live path (offline touches beside):", ""]
+        lines += [
+            "",
+            "The amputee's recording streamed through every export (the offline count beside "
+            "it is the zero-phase-trained model of that name on zero-phase angles, as above):",
+            "",
+        ]
         for row in amputee.itertuples(index=False):
             off = "n/a" if pd.isna(row.touched_offline) else f"{row.touched_offline}"
             lines.append(
                 f"* amputee {row.subject}, {row.model}: touched {row.touched_live} of "
-                f"{row.movements} through the live path (offline {off}), mean closest "
+                f"{row.movements} through the live path (offline: {off}), mean closest "
                 f"{row.closest_live_mean_m * 100:.1f} cm"
                 + (
                     f", path r {row.r_x_live:.2f} / {row.r_y_live:.2f} / {row.r_z_live:.2f}"

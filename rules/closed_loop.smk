@@ -1,0 +1,92 @@
+# Stage closed_loop (issue 14, docs/closed_loop.md): the source's reaching test simulated in
+# MuJoCo, a virtual user moving the shoulder and the elbow driven live by each export.
+
+
+rule closed_loop_study3:
+    input:
+        exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
+        meta=lambda w: s3_meta(w.subject),
+        code=pkg("closed_loop", "realtime", "cohort", "drl", "kinematics", "targets"),
+    output:
+        episodes="results/study3/closed_loop/{subject}/episodes.parquet",
+        frames="results/study3/closed_loop/{subject}/frames.parquet",
+    log:
+        "results/logs/study3/closed_loop_study3/{subject}.log",
+    benchmark:
+        "results/benchmarks/study3/closed_loop_study3/{subject}.tsv"
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    params:
+        cfg={
+            "closed_loop": S3["closed_loop"],
+            "radius_m": S3["touch_radius_m"],
+            "exports": S3_EXPORTS,
+            "cohort": config["data"]["synthetic"],
+            "synthetic": SYNTHETIC,
+        },
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/closed_loop_study3.py"
+
+
+rule summarise_closed_loop_study3:
+    input:
+        episodes=[
+            f"results/study3/closed_loop/{s}/episodes.parquet" for s in S3_CLOSED_LOOP
+        ],
+        frames=[f"results/study3/closed_loop/{s}/frames.parquet" for s in S3_CLOSED_LOOP],
+        meta=s3_meta(S3_ANIMATED),
+        code=pkg("closed_loop", "cohort", "drl", "kinematics", "tables"),
+    output:
+        csv="results/study3/closed_loop/episodes.csv",
+        table="results/study3/closed_loop/conditions.parquet",
+        success=as_report(
+            "results/study3/closed_loop/success.png",
+            caption="../report/closed_loop_success.rst",
+            category="Closed loop",
+        ),
+        paths=as_report(
+            "results/study3/closed_loop/paths.png",
+            caption="../report/closed_loop_paths.rst",
+            category="Closed loop",
+        ),
+        animation=as_report(
+            "results/study3/closed_loop/reaching.gif",
+            caption="../report/closed_loop_animation.rst",
+            category="Closed loop",
+        ),
+        still="results/study3/closed_loop/reaching_still.png",
+        summary=as_report(
+            "results/study3/closed_loop/summary.md",
+            caption="../report/closed_loop_summary.rst",
+            category="Closed loop",
+        ),
+    log:
+        "results/logs/study3/summarise_closed_loop_study3.log",
+    conda:
+        "../envs/study3.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=20,
+    params:
+        cfg={
+            "subjects": S3_CLOSED_LOOP,
+            "amputees": S3_AMPUTEES,
+            "synthetic": SYNTHETIC,
+            "animation_subject": S3_ANIMATED,
+            "radius_m": S3["touch_radius_m"],
+            "cohort": config["data"]["synthetic"],
+        },
+        seed=config["seed"],
+    script:
+        "../workflow_scripts/summarise_closed_loop_study3.py"
+
+
+rule closed_loop:
+    input:
+        rules.summarise_closed_loop_study3.output if S3_ON else [],

@@ -1,0 +1,263 @@
+"""Closed-loop tables, figures and the animation (docs/closed_loop.md)."""
+
+import logging
+import os
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User
+from synergy_elbow.drl.arm import JOINTS
+
+log = logging.getLogger(__name__)
+FIXED = ("intact", "locked")
+
+
+def condition_order(conditions: Sequence[str]) -> list[str]:
+    """intact, the exports in their order, locked."""
+    rest = [c for c in dict.fromkeys(conditions) if c not in FIXED]
+    return ["intact", *rest, "locked"]
+
+
+def conditions_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Per condition: episodes, touched, success, the source's all-8 criterion (share of
+    subject x repetition runs that touched all targets), movement time, path ratio,
+    compensation and settling."""
+    runs = episodes.groupby(["condition", "subject", "repetition"])["touched"].all()
+    all8 = runs.groupby("condition").agg(["sum", "size"])
+    g = episodes.groupby("condition")
+    out = pd.DataFrame(
+        {
+            "episodes": g.size(),
+            "touched": g["touched"].sum().astype("int64"),
+            "success_pct": 100 * g["touched"].mean(),
+            "all_targets_runs": all8["sum"].astype("int64"),
+            "runs": all8["size"].astype("int64"),
+            "movement_time_s": g["movement_time_s"].mean(),
+            "path_ratio": g["path_ratio"].mean(),
+            "shoulder_excursion_deg": g["shoulder_excursion_deg"].mean(),
+            "settled_pct": 100 * g["settled"].mean(),
+        }
+    )
+    order = condition_order(out.index)
+    return out.loc[order].reset_index().rename(columns={"index": "condition"})
+
+
+def best_model(table: pd.DataFrame) -> str | None:
+    """The export that touched most (ties: the shorter movement time)."""
+    models = table[~table["condition"].isin(FIXED)]
+    if models.empty:
+        return None
+    ranked = models.sort_values(["touched", "movement_time_s"], ascending=[False, True])
+    return str(ranked["condition"].iloc[0])
+
+
+def plot_success(table: pd.DataFrame, episodes: pd.DataFrame, path: str) -> None:
+    """Bars of success per condition and the movement times of the touched reaches."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    order = list(table["condition"])
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    a.bar(order, table["success_pct"], color="tab:blue")
+    a.set_ylabel("targets touched (%)")
+    a.set_ylim(0, 105)
+    times = [episodes.loc[episodes["condition"] == c, "movement_time_s"].dropna() for c in order]
+    b.boxplot(times, tick_labels=order)
+    b.set_ylabel("movement time of touched reaches (s)")
+    for ax in (a, b):
+        ax.tick_params(axis="x", rotation=30)
+    fig.suptitle("Closed loop: success and movement time per condition")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_paths(frames: pd.DataFrame, targets: dict, path: str, *, subject: str) -> None:
+    """Fingertip paths of one subject's reaches, anterior-superior and anterior-lateral."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    part = frames[(frames["subject"] == subject) & (frames["repetition"] == 1)]
+    order = condition_order(part["condition"].unique())
+    fig, axes = plt.subplots(2, len(order), figsize=(3.2 * len(order), 6.4), squeeze=False)
+    colors = plt.get_cmap("tab10")
+    for j, cond in enumerate(order):
+        rows = part[(part["condition"] == cond) & (part["phase"] == "reach")]
+        for k, (target, ep) in enumerate(rows.groupby("target")):
+            for i, (u, v) in enumerate((("x_m", "y_m"), ("x_m", "z_m"))):
+                ax = axes[i, j]
+                ax.plot(ep[u], ep[v], color=colors(k), lw=1)
+                t = targets[int(target)]
+                ax.plot(t[0], t[1 if v == "y_m" else 2], "o", color=colors(k), ms=6, mfc="none")
+        axes[0, j].set_title(cond)
+        axes[0, j].set_xlabel("anterior x (m)")
+        axes[0, j].set_ylabel("superior y (m)")
+        axes[1, j].set_xlabel("anterior x (m)")
+        axes[1, j].set_ylabel("lateral z (m)")
+        for ax in axes[:, j]:
+            ax.set_aspect("equal", adjustable="datalim")
+    fig.suptitle(f"Closed loop, {subject}: fingertip paths to the 8 targets (circles)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _episode_frames(frames: pd.DataFrame, condition: str, step: int) -> pd.DataFrame:
+    part = frames[frames["condition"] == condition].sort_values(["target", "phase", "t_s"])
+    return part.groupby("target", group_keys=False).apply(lambda g: g.iloc[::step])
+
+
+def _qpos(row) -> np.ndarray:
+    angles = {j: row[j] for j in SHOULDER_JOINTS} | {"el_x": row["el_x"], "el_y": row["el_y"]}
+    return np.deg2rad([angles.get(j, 0.0) for j in JOINTS])
+
+
+def _camera_xml(user: User) -> str:
+    """A camera in front of and to the right of the shoulder, Y up (the model's frame)."""
+    s = np.asarray(user.traits.segments.shoulder, float)
+    pos = s + np.array([1.3, 0.25, 0.9])
+    forward = (s + np.array([0.35, -0.2, 0.1]) - pos) / np.linalg.norm(s - pos)
+    up = np.array([0.0, 1.0, 0.0]) - forward * forward[1]
+    up /= np.linalg.norm(up)
+    right = np.cross(forward, up)
+    axes = " ".join(f"{v:.5f}" for v in (*right, *up))
+    return f'<camera name="view" pos="{pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}" xyaxes="{axes}"/>'
+
+
+def _mujoco_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) -> list:
+    """Offscreen MuJoCo renders (EGL), one RGB image per condition and frame."""
+    import mujoco
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from synergy_elbow.cohort.geometry import p3_rest
+    from synergy_elbow.drl.arm import ArmConfig, build_mjcf
+
+    xml = build_mjcf(ArmConfig(), user.traits.segments, p3_rest(user.cohort, user.traits), user.targets)
+    model = mujoco.MjModel.from_xml_string(xml.replace("<worldbody>", "<worldbody>" + _camera_xml(user), 1))
+    data = mujoco.MjData(model)
+    renderer = mujoco.Renderer(model, size, size)
+    out = []
+    n = max(len(s) for s in sequences.values())
+    for i in range(n):
+        images = []
+        for seq in sequences.values():
+            row = seq.iloc[min(i, len(seq) - 1)]
+            data.qpos[:] = _qpos(row)
+            mujoco.mj_kinematics(model, data)
+            renderer.update_scene(data, camera="view")
+            images.append(renderer.render().copy())
+        out.append(np.concatenate(images, axis=1))
+    renderer.close()
+    return out
+
+
+def _matplotlib_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) -> list:
+    """The fallback where offscreen GL cannot run: a 3D stick figure per condition."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from synergy_elbow.kinematics import arm_points
+
+    targets = np.array([user.targets[k] for k in sorted(user.targets)])
+    n = max(len(s) for s in sequences.values())
+    fig = plt.figure(figsize=(3 * len(sequences), 3), dpi=size / 3)
+    axes = [fig.add_subplot(1, len(sequences), k + 1, projection="3d") for k in range(len(sequences))]
+    out = []
+    for i in range(n):
+        for ax, (name, seq) in zip(axes, sequences.items(), strict=True):
+            row = seq.iloc[min(i, len(seq) - 1)]
+            pts = arm_points({c: row[c] for c in ("sh_x", "sh_y", "sh_z", "el_x", "el_y")}, user.traits.segments)
+            chain = np.array([pts[k] for k in ("shoulder", "elbow", "wrist", "fingertip")])
+            ax.cla()
+            ax.plot(chain[:, 0], chain[:, 2], chain[:, 1], "-o", color="tab:brown", lw=3, ms=3)
+            ax.scatter(targets[:, 0], targets[:, 2], targets[:, 1], color="tab:green", s=20)
+            ax.set_title(name, fontsize=9)
+            ax.set_xlim(-0.2, 0.8), ax.set_ylim(-0.2, 0.7), ax.set_zlim(-0.7, 0.3)
+            ax.set_axis_off()
+        fig.canvas.draw()
+        out.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+    plt.close(fig)
+    return out
+
+
+def animate(
+    frames: pd.DataFrame,
+    user: User,
+    conditions: Sequence[str],
+    gif_path: str,
+    still_path: str,
+    *,
+    fps: int = 12,
+    size: int = 240,
+) -> str:
+    """A GIF of one subject reaching every target, the conditions side by side, and a
+    still frame (PNG); rendered by MuJoCo offscreen (EGL), or matplotlib 3D where offscreen
+    GL fails. Returns the renderer used."""
+    from PIL import Image
+
+    step = max(int(round(120 / fps)), 1)
+    sequences = {c: _episode_frames(frames, c, step) for c in conditions}
+    try:
+        images, renderer = _mujoco_frames(user, sequences, size), "mujoco-egl"
+    except Exception as err:  # no GL context on this machine
+        log.warning("MuJoCo offscreen rendering failed (%s); falling back to matplotlib", err)
+        images, renderer = _matplotlib_frames(user, sequences, size), "matplotlib"
+    pictures = [Image.fromarray(im) for im in images]
+    tmp = gif_path + ".tmp.gif"
+    pictures[0].save(tmp, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0)
+    os.replace(tmp, gif_path)
+    pictures[len(pictures) // 2].save(still_path)
+    return renderer
+
+
+def summary_markdown(table: pd.DataFrame, *, synthetic: bool, renderer: str, radius_m: float) -> str:
+    """The closed-loop results beside the source's claim (SPEC §8: the amputee, in VR,
+    reached every target), with the synthetic-data caveat."""
+    caveat = (
+        "**The data are synthetic**: the users are the project's simulated P3 subjects "
+        "(docs/cohort.md) moved by a motor-control model (docs/closed_loop.md), not people; "
+        "nothing in either refers to the models being tested. Compare conditions, not values."
+        if synthetic
+        else "Users: simulated from the configured recordings' arms (docs/closed_loop.md)."
+    )
+    lines = [
+        "# Closed-loop virtual amputee: the source's reaching test, simulated",
+        "",
+        caveat,
+        "",
+        "The source (SPEC §8): the amputee streamed shoulder and head angles live, the generic "
+        "model drove the virtual elbow, and the virtual arm reached every target. Here every "
+        f"condition runs the same users, targets and noise; touched = the fingertip within "
+        f"{radius_m * 100:.0f} cm of the target within the time limit.",
+        "",
+        "| condition | touched | success | all 8 touched (runs) | movement time | path / straight "
+        "| shoulder excursion beyond intact | settled |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in table.itertuples(index=False):
+        mt = "n/a" if not np.isfinite(r.movement_time_s) else f"{r.movement_time_s:.2f} s"
+        lines.append(
+            f"| {r.condition} | {r.touched} of {r.episodes} | {r.success_pct:.0f} % | "
+            f"{r.all_targets_runs} of {r.runs} | {mt} | {r.path_ratio:.2f} | "
+            f"{r.shoulder_excursion_deg:+.1f}° | {r.settled_pct:.0f} % |"
+        )
+    best = best_model(table)
+    intact = table.set_index("condition").loc["intact"]
+    lines += [
+        "",
+        f"Intact touched {intact['touched']} of {intact['episodes']} (the upper bound of this "
+        "user model); the locked elbow is the lower bound."
+        + (f" The best export here is `{best}`." if best else ""),
+        "",
+        f"The animation ({renderer}) shows one user reaching every target with the intact arm, "
+        "the locked elbow and the best export side by side.",
+    ]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,91 @@
+"""Every condition of the closed loop on one subject: intact, locked, each export."""
+
+import logging
+import zlib
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from synergy_elbow.closed_loop.sim import (
+    IntactElbow,
+    LiveElbow,
+    LivePredictor,
+    LockedElbow,
+    TaskConfig,
+    run_episode,
+)
+from synergy_elbow.closed_loop.user import ControlConfig, User
+
+log = logging.getLogger(__name__)
+EPISODE_KEYS = ["condition", "subject", "target", "repetition"]
+
+
+def episode_rng(seed: int, subject: str, target: int, repetition: int) -> np.random.Generator:
+    """The same noise for every condition of one (subject, target, repetition): the
+    conditions differ only in the elbow."""
+    key = zlib.crc32(f"{seed}/closed_loop/{subject}/{target}/{repetition}".encode())
+    return np.random.default_rng(key)
+
+
+def sources(user: User, exports: Mapping[str, tuple], *, live_cfg, control, task, tau_s, rng):
+    """``{condition: elbow source}``: intact, locked and one live prosthesis per export
+    (``exports``: name -> (module, meta)), under ``live_cfg`` or (None) each export's own
+    stored live rules, as the service would apply them."""
+    from synergy_elbow.realtime.live import live_config
+
+    out = {"intact": IntactElbow(user), "locked": LockedElbow()}
+    for name, (module, meta) in exports.items():
+        rules = live_cfg or live_config(meta)
+        predictor = LivePredictor(module, meta, rules, rng, control.sensor_noise_deg)
+        out[name] = LiveElbow(predictor, tau_s=tau_s, warmup_s=task.warmup_s)
+    return out
+
+
+def run_subject(
+    user: User,
+    subject: str,
+    exports: Mapping[str, tuple],
+    *,
+    live_cfg,
+    control: ControlConfig,
+    task: TaskConfig,
+    tau_s: float,
+    repetitions: int,
+    seed: int,
+) -> dict[str, pd.DataFrame]:
+    """Episodes (one row per condition x target x repetition) and their frames."""
+    rows, frames = [], []
+    for repetition in range(1, repetitions + 1):
+        for target in sorted(user.targets):
+            for condition in ["intact", "locked", *exports]:
+                rng = episode_rng(seed, subject, target, repetition)
+                source = sources(
+                    user, {condition: exports[condition]} if condition in exports else {},
+                    live_cfg=live_cfg, control=control, task=task, tau_s=tau_s, rng=rng,
+                )[condition]
+                found, path = run_episode(user, source, target, control=control, task=task, rng=rng)
+                keys = {"condition": condition, "subject": subject, "target": target, "repetition": repetition}
+                rows.append({**keys, **found})
+                frames.append(path.assign(**keys))
+        log.info("%s: repetition %d of %d done", subject, repetition, repetitions)
+    episodes = pd.DataFrame(rows)
+    intact = episodes[episodes["condition"] == "intact"].set_index(["target", "repetition"])
+    ref = intact["shoulder_range_deg"]
+    idx = pd.MultiIndex.from_frame(episodes[["target", "repetition"]])
+    episodes["shoulder_excursion_deg"] = episodes["shoulder_range_deg"].to_numpy() - ref.reindex(idx).to_numpy()
+    return {"episodes": episodes, "frames": pd.concat(frames, ignore_index=True)}
+
+
+def configs(cfg: Mapping) -> tuple[ControlConfig, TaskConfig, float]:
+    """The motor-control model, the task and the actuator lag from ``study3.closed_loop``
+    (and the touch radius)."""
+    c = cfg["closed_loop"]
+    control = ControlConfig(
+        **{k: c[k] for k in ControlConfig.__dataclass_fields__ if k in c}
+    )
+    task = TaskConfig(
+        radius_m=float(cfg["radius_m"]),
+        **{k: c[k] for k in TaskConfig.__dataclass_fields__ if k in c and k != "radius_m"},
+    )
+    return control, task, float(c["actuator_tau_s"])

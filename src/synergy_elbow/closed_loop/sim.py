@@ -1,0 +1,261 @@
+"""One closed-loop episode: from rest to a target and back, the elbow from its source.
+
+Sources of the elbow (``condition``): ``intact`` (the user's own arm: the cohort's
+redundancy resolution of the planned fingertip, felt without delay), ``locked`` (fixed at
+the rest angle, a passive prosthesis), and a prosthesis driven live by a predictor: every
+1/120 s the streamed shoulder (and head) angles go through the service's ``FrameHandler``
+(causal filter, 10-frame window, bad-frame rules, range-of-motion clamp) and the answer
+through a first-order actuator lag. The user sees the prosthesis only through the visual
+delay.
+"""
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from synergy_elbow.closed_loop.user import (
+    SHOULDER_JOINTS,
+    ControlConfig,
+    FloatArray,
+    Planner,
+    User,
+    shoulder_step,
+)
+from synergy_elbow.cohort.trajectory import minimum_jerk
+from synergy_elbow.realtime.live import LiveConfig
+from synergy_elbow.realtime.predictor import FrameHandler, Predictor
+from synergy_elbow.realtime.protocol import Frame
+
+FS_HZ = 120.0
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """The P3 task as the closed loop runs it."""
+
+    radius_m: float = 0.05
+    """Touched: the fingertip within this distance of the target centre, m."""
+    time_limit_s: float = 4.0
+    """A reach that has not touched by then has failed, s."""
+    hold_s: float = 0.25
+    """Time at the target after the touch before the return, s."""
+    return_limit_s: float = 3.0
+    """Longest return to rest, s."""
+    settle_window_s: float = 1.0
+    """Window at the end of the reach in which the loop must not oscillate, s."""
+    swing_deg: float = 0.5
+    """Oscillation: back-and-forth swings of an elbow DOF larger than this, deg."""
+    warmup_s: float = 0.5
+    """Rest frames streamed to the predictor before the target appears, s."""
+
+
+class Elbow:
+    """An elbow source: ``reset`` at rest, then ``step`` once per frame."""
+
+    proprioceptive = False
+    """True: the user feels this elbow (no visual delay)."""
+
+    def reset(self, shoulder: FloatArray, head: FloatArray, elbow: FloatArray) -> None:
+        self.elbow = np.asarray(elbow, float).copy()
+
+    def step(self, shoulder: FloatArray, head: FloatArray, planned: FloatArray) -> FloatArray:
+        raise NotImplementedError
+
+
+class IntactElbow(Elbow):
+    """The user's own elbow: where the cohort's posture puts it for the planned fingertip."""
+
+    proprioceptive = True
+
+    def __init__(self, user: User) -> None:
+        self.user = user
+
+    def step(self, shoulder, head, planned):
+        self.elbow = self.user.intact_elbow(planned)
+        return self.elbow
+
+
+class LockedElbow(Elbow):
+    """A passive prosthesis locked at the rest angle."""
+
+    def step(self, shoulder, head, planned):
+        return self.elbow
+
+
+class ProsthesisElbow(Elbow):
+    """A powered elbow: ``command(shoulder, head, planned)`` per frame, then a first-order
+    lag of time constant ``tau_s`` (0: none)."""
+
+    def __init__(self, command: Callable, *, tau_s: float) -> None:
+        self.command = command
+        self.alpha = 1.0 if tau_s <= 0 else 1.0 - math.exp(-1.0 / (FS_HZ * tau_s))
+
+    def step(self, shoulder, head, planned):
+        target = self.command(shoulder, head, planned)
+        if target is not None:
+            self.elbow = self.elbow + self.alpha * (np.asarray(target, float) - self.elbow)
+        return self.elbow
+
+
+class LivePredictor:
+    """The service's predictor on a simulated stream: the user's angles (plus the IMU's
+    noise) in the model's column order, one frame per call."""
+
+    def __init__(self, module, meta, cfg: LiveConfig, rng: np.random.Generator, noise_deg: float):
+        self.columns = list(meta["columns"])
+        members = int(meta.get("members", 1))
+        predictor = Predictor(module, n_inputs=len(self.columns), window=int(meta["window"]), members=members)
+        self.handler = FrameHandler(predictor, cfg, outputs=tuple(meta.get("outputs", ("el_x", "el_y"))))
+        self.rng, self.noise = rng, noise_deg
+        self.seq = 0
+
+    def reset(self) -> None:
+        self.handler.reset()
+        self.seq = 0
+
+    def __call__(self, shoulder, head, planned):
+        angles = dict(zip(SHOULDER_JOINTS, shoulder, strict=True))
+        angles |= dict(zip(("hd_x", "hd_y", "hd_z"), head, strict=True))
+        values = np.array([angles[c] for c in self.columns]) + self.noise * self.rng.standard_normal(len(self.columns))
+        d = self.handler.frame(Frame(self.seq, self.seq / FS_HZ, tuple(float(v) for v in values)))
+        self.seq += 1
+        return d.output
+
+
+class LiveElbow(ProsthesisElbow):
+    """A prosthesis driven by an exported model through the live path."""
+
+    def __init__(self, predictor: LivePredictor, *, tau_s: float, warmup_s: float) -> None:
+        super().__init__(predictor, tau_s=tau_s)
+        self.predictor, self.warmup = predictor, int(round(warmup_s * FS_HZ))
+
+    def reset(self, shoulder, head, elbow):
+        super().reset(shoulder, head, elbow)
+        self.predictor.reset()
+        for _ in range(self.warmup):  # the stream runs at rest before the target appears
+            out = self.predictor(shoulder, head, None)
+        if out is not None:
+            self.elbow = np.asarray(out, float).copy()
+
+
+def _head_at(user: User, t: float, start: FloatArray, goal: FloatArray) -> FloatArray:
+    lead, dur = user.traits.gaze_lead_s, user.traits.head_duration_s
+    s = float(minimum_jerk(np.array([(t + lead) / dur]))[0])
+    return start + s * (goal - start)
+
+
+def _phase(user, source, planner, shoulder, elbow, head0, head1, *, control, task, rng, until, stop):
+    """Simulate frames until ``until(t)``; returns the recorded rows and the final state."""
+    dt = 1.0 / FS_HZ
+    delay = int(round(control.feedback_delay_s / dt))
+    seen = deque([elbow.copy()] * (delay + 1), maxlen=delay + 1)
+    rows, t, last_plan = [], 0.0, 0.0
+    while True:
+        elbow_seen = elbow if source.proprioceptive else seen[0]
+        estimate = user.tip(shoulder, elbow_seen)
+        if t - last_plan >= control.replan_s - 1e-9 and t > 0:
+            planner.replan(estimate, t, min_s=control.min_correction_s)
+            last_plan = t
+        planned, velocity = planner.at(t, dt)
+        command = velocity + control.gain_per_s * (planned - estimate)
+        shoulder = shoulder_step(user, shoulder, elbow_seen, command, cfg=control, dt=dt, rng=rng)
+        head = _head_at(user, t, head0, head1)
+        elbow = np.asarray(source.step(shoulder, head, planned), float).copy()
+        seen.append(elbow)
+        tip = user.tip(shoulder, elbow)
+        rows.append((t, *shoulder, *elbow, *head, *tip, *planned))
+        t += dt
+        if stop(t, tip) or until(t):
+            return rows, shoulder, elbow
+
+
+COLUMNS = ["t_s", "sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z", "x_m", "y_m", "z_m", "plan_x_m", "plan_y_m", "plan_z_m"]
+
+
+def run_episode(
+    user: User,
+    source: Elbow,
+    target: int,
+    *,
+    control: ControlConfig,
+    task: TaskConfig,
+    rng: np.random.Generator,
+) -> tuple[dict, pd.DataFrame]:
+    """Rest -> target -> rest; the episode's measures and its frames (``phase`` reach or
+    return)."""
+    shoulder, elbow = user.rest()
+    neutral, look = user.head(None), user.head(user.targets[target])
+    source.reset(shoulder, neutral, elbow)
+    elbow = source.elbow.copy()
+    start = user.tip(shoulder, elbow)
+    goal = user.targets[target]
+    planner = Planner(start, goal, user.reach_time(float(np.linalg.norm(goal - start)), rng))
+    touched: list[float] = []
+
+    def touch(t, tip):
+        if not touched and np.linalg.norm(tip - goal) <= task.radius_m:
+            touched.append(t)
+        return bool(touched) and t >= touched[0] + task.hold_s
+
+    reach, shoulder, elbow = _phase(
+        user, source, planner, shoulder, elbow, neutral, look, control=control, task=task,
+        rng=rng, until=lambda t: t >= task.time_limit_s, stop=touch,
+    )
+    rest_tip = user.tip(*user.rest())
+    back = Planner(user.tip(shoulder, elbow), rest_tip, user.reach_time(float(np.linalg.norm(goal - rest_tip)), rng))
+    ret, _, _ = _phase(
+        user, source, back, shoulder, elbow, look, neutral, control=control, task=task, rng=rng,
+        until=lambda t: t >= min(back.end_s + 0.3, task.return_limit_s), stop=lambda t, tip: False,
+    )
+    frames = pd.concat(
+        [
+            pd.DataFrame(reach, columns=COLUMNS).assign(phase="reach"),
+            pd.DataFrame(ret, columns=COLUMNS).assign(phase="return"),
+        ],
+        ignore_index=True,
+    )
+    return measures(frames, start, goal, touched[0] if touched else None, task=task), frames
+
+
+def measures(frames: pd.DataFrame, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig) -> dict:
+    """Per episode: touched, movement time, path ratio, shoulder range, settled."""
+    reach = frames[frames["phase"] == "reach"]
+    upto = reach if touched_s is None else reach[reach["t_s"] <= touched_s]
+    tip = upto[["x_m", "y_m", "z_m"]].to_numpy(float)
+    path = float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()) if len(tip) > 1 else 0.0
+    distance = float(np.linalg.norm(goal - start))
+    all_tip = reach[["x_m", "y_m", "z_m"]].to_numpy(float)
+    closest = float(np.linalg.norm(all_tip - goal, axis=1).min())
+    window = reach[reach["t_s"] >= reach["t_s"].max() - task.settle_window_s]
+    swings = max(reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ("el_x", "el_y"))
+    sh = upto[list(SHOULDER_JOINTS)].to_numpy(float)
+    return {
+        "touched": touched_s is not None,
+        "movement_time_s": float(touched_s) if touched_s is not None else float("nan"),
+        "closest_m": closest,
+        "path_ratio": path / distance if distance > 0 else float("nan"),
+        "shoulder_range_deg": float((sh.max(axis=0) - sh.min(axis=0)).sum()) if len(sh) else 0.0,
+        "elbow_reversals": int(swings),
+        "settled": bool(swings < 2),
+    }
+
+
+def reversals(values: FloatArray, *, min_deg: float) -> int:
+    """Direction reversals of a signal that swing back by more than ``min_deg`` (a
+    turning-point counter with hysteresis): 0 or 1 for a reach that stops, 2 or more for a
+    back-and-forth oscillation."""
+    count, direction = 0, 0
+    start = extreme = float(values[0]) if len(values) else 0.0
+    for v in map(float, values[1:]):
+        if direction == 0:
+            if abs(v - start) > min_deg:
+                direction, extreme = (1 if v > start else -1), v
+        elif direction * (v - extreme) > 0:
+            extreme = v
+        elif abs(v - extreme) > min_deg:
+            count, direction, extreme = count + 1, -direction, v
+    return count

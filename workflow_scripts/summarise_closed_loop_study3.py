@@ -1,0 +1,53 @@
+"""Rule summarise_closed_loop_study3: the closed loop's tables, figures, animation, summary."""
+
+import json
+from pathlib import Path
+
+from synergy_elbow.closed_loop.figures import (
+    animate,
+    best_model,
+    conditions_table,
+    plot_paths,
+    plot_success,
+    summary_markdown,
+)
+from synergy_elbow.closed_loop.user import make_user
+from synergy_elbow.cohort.params import CohortConfig
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.tables import read_tables, write_table, write_text
+from synergy_elbow.targets import segments_of
+from synergy_elbow.tracking import log_run
+
+
+def main(smk) -> None:
+    configure_logging(smk.log[0])
+    cfg, inp, out = smk.params.cfg, smk.input, smk.output
+    episodes = read_tables(inp.episodes, "closed_loop_episodes")
+    table = conditions_table(episodes)
+    write_text(episodes.to_csv(index=False), out.csv)
+    write_table(table, out.table, "closed_loop_conditions", config=cfg)
+    plot_success(table, episodes, out.success)
+    who = cfg["animation_subject"]
+    frames = read_tables([p for p in inp.frames if f"/{who}/" in p], "closed_loop_frames")
+    meta = json.loads(Path(inp.meta).read_text())
+    segments = None if cfg["synthetic"] else segments_of(meta)
+    user = make_user(CohortConfig.model_validate(cfg["cohort"]), smk.params.seed, who, segments)
+    plot_paths(frames, user.targets, out.paths, subject=who)
+    shown = ["intact", "locked"] + ([best_model(table)] if best_model(table) else [])
+    first = frames[frames["repetition"] == 1]
+    renderer = animate(first, user, shown, out.animation, out.still)
+    text = summary_markdown(
+        table, synthetic=cfg["synthetic"], renderer=renderer, radius_m=cfg["radius_m"]
+    )
+    write_text(text, out.summary)
+    log_run(
+        stage="study3",
+        rule="summarise_closed_loop_study3",
+        params=cfg,
+        metrics={f"success_pct.{r.condition}": float(r.success_pct) for r in table.itertuples()},
+        artifacts=[out.still, out.success, out.summary],
+    )
+
+
+if __name__ == "__main__":
+    main(snakemake)  # noqa: F821  (injected by Snakemake)
