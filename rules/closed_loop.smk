@@ -38,7 +38,9 @@ rule summarise_closed_loop_study3:
         episodes=[
             f"results/study3/closed_loop/{s}/episodes.parquet" for s in S3_CLOSED_LOOP
         ],
-        frames=[f"results/study3/closed_loop/{s}/frames.parquet" for s in S3_CLOSED_LOOP],
+        frames=[
+            f"results/study3/closed_loop/{s}/frames.parquet" for s in S3_CLOSED_LOOP
+        ],
         meta=s3_meta(S3_ANIMATED),
         code=pkg("closed_loop", "cohort", "drl", "kinematics", "tables"),
     output:

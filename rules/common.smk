@@ -250,7 +250,14 @@ S3_EVAL_CFG = {
 S3_GENERIC_MODELS = [
     f"results/study3/models/{m}_{i}.pt" for m in S3_GENERIC for i in S3_INPUTS
 ]
-S3_TABLES = ["table_4_1", "training", "touch", "similarity", "live_cases", "live_amputee"]
+S3_TABLES = [
+    "table_4_1",
+    "training",
+    "touch",
+    "similarity",
+    "live_cases",
+    "live_amputee",
+]
 
 
 def s3_movements(subject, sessions=None):
@@ -280,14 +287,23 @@ S3_LIVE_CFG = {
     "fs_hz": config["preprocess"]["fs_hz"],
     "live": {
         k: S3_LIVE[k]
-        for k in ("input_bound_deg", "rom_deg", "max_jump", "resync_frames", "unsure_sd_deg")
+        for k in (
+            "input_bound_deg",
+            "rom_deg",
+            "max_jump",
+            "resync_frames",
+            "unsure_sd_deg",
+        )
     },
 }
 S3_ENSEMBLE = S3_LIVE["ensemble"]
 S3_MEMBERS = list(range(2, S3_ENSEMBLE["members"] + 1))
 S3_ENSEMBLE_NAME = f"{S3_ENSEMBLE['model']}_ensemble" if S3_MEMBERS else None
 S3_EXPORTS = S3["export"] + ([S3_ENSEMBLE_NAME] if S3_ENSEMBLE_NAME else [])
-S3_MODEL_DIR = {"zero_phase": "results/study3/models", "causal": "results/study3/live/models"}
+S3_MODEL_DIR = {
+    "zero_phase": "results/study3/models",
+    "causal": "results/study3/live/models",
+}
 
 
 def s3_recording(subject, session):

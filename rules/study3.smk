@@ -325,9 +325,18 @@ rule live_study3:
         zero_phase=[f"results/study3/models/{n}.pt" for n in S3["export"]],
         causal=[f"results/study3/live/models/{n}.pt" for n in S3["export"]],
         exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
-        code=pkg("study3_live", "study3", "study3_eval", "study3_reach", "realtime", "tables"),
+        code=pkg(
+            "study3_live",
+            "study3",
+            "study3_eval",
+            "study3_reach",
+            "realtime",
+            "tables",
+        ),
     output:
-        zero_phase=[f"results/study3/live/export/zero_phase/{n}.ts" for n in S3["export"]],
+        zero_phase=[
+            f"results/study3/live/export/zero_phase/{n}.ts" for n in S3["export"]
+        ],
         causal=[f"results/study3/live/export/causal/{n}.ts" for n in S3["export"]],
         scores="results/study3/live/scores.parquet",
         cases="results/study3/live/cases.parquet",
@@ -363,7 +372,9 @@ rule live_study3:
 rule amputee_live_study3:
     input:
         unpack(
-            lambda w: s3_live_subjects([w.subject], S3_TRAIN_SESSION, [S3_TRAIN_SESSION])
+            lambda w: s3_live_subjects(
+                [w.subject], S3_TRAIN_SESSION, [S3_TRAIN_SESSION]
+            )
         ),
         unpack(lambda w: s3_healthy_inputs()),
         exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
@@ -407,7 +418,9 @@ rule summarise_study3:
         live_cases="results/study3/live/cases.parquet",
         live_delay="results/study3/live/delay.parquet",
         live_ensemble="results/study3/live/ensemble.parquet",
-        live_touch=[f"results/study3/live/amputee/{s}/touch.parquet" for s in S3_AMPUTEES],
+        live_touch=[
+            f"results/study3/live/amputee/{s}/touch.parquet" for s in S3_AMPUTEES
+        ],
         live_similarity=[
             f"results/study3/live/amputee/{s}/similarity.parquet" for s in S3_AMPUTEES
         ],

@@ -101,8 +101,15 @@ def test_same_seed_same_episodes(user, tmp_path):
     task = TaskConfig(time_limit_s=1.0, return_limit_s=0.5)
     runs = [
         run_subject(
-            user, "S01", exports, live_cfg=None, control=CONTROL, task=task, tau_s=0.1,
-            repetitions=1, seed=SEED,
+            user,
+            "S01",
+            exports,
+            live_cfg=None,
+            control=CONTROL,
+            task=task,
+            tau_s=0.1,
+            repetitions=1,
+            seed=SEED,
         )["episodes"]
         for _ in range(2)
     ]

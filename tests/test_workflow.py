@@ -270,6 +270,20 @@ def test_tables_and_summary_are_sane(ran):
         assert (study / figure).stat().st_size > 10_000
 
 
+def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
+    folder = ran / "results/study3/closed_loop"
+    episodes = pd.read_csv(folder / "episodes.csv")
+    need = {"condition", "subject", "target", "repetition", "touched", "movement_time_s"}
+    assert need | {"shoulder_excursion_deg"} <= set(episodes.columns)
+    exports = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "g_6dof_ensemble"}
+    assert set(episodes["condition"]) == {"intact", "locked"} | exports
+    assert set(episodes["subject"]) == {"S01", "S02", "A01"}
+    per = episodes.groupby("condition").size()
+    assert (per == 3 * 8).all()  # subjects x targets x 1 repetition
+    assert (folder / "reaching.gif").stat().st_size > 50_000
+    assert "all 8 touched" in (folder / "summary.md").read_text()
+
+
 def test_exported_model_serves_the_amputee(ran):
     from synergy_elbow.realtime.export import load_realtime
 

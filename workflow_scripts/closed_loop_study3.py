@@ -25,8 +25,15 @@ def main(smk) -> None:
     exports = {n: load_realtime(p) for n, p in zip(cfg["exports"], smk.input.exports, strict=True)}
     control, task, tau = configs(cfg)
     out = run_subject(
-        user, subject, exports, live_cfg=None, control=control, task=task, tau_s=tau,
-        repetitions=cfg["closed_loop"]["repetitions"], seed=smk.params.seed,
+        user,
+        subject,
+        exports,
+        live_cfg=None,
+        control=control,
+        task=task,
+        tau_s=tau,
+        repetitions=cfg["closed_loop"]["repetitions"],
+        seed=smk.params.seed,
     )
     write_table(out["episodes"], smk.output.episodes, "closed_loop_episodes", config=cfg)
     write_table(out["frames"], smk.output.frames, "closed_loop_frames", config=cfg)

@@ -4,11 +4,14 @@ import logging
 import os
 from collections.abc import Sequence
 
-import numpy as np
-import pandas as pd
+# MuJoCo picks its GL backend when first imported: headless EGL unless the user chose one
+os.environ.setdefault("MUJOCO_GL", "egl")
 
-from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User
-from synergy_elbow.drl.arm import JOINTS
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User  # noqa: E402
+from synergy_elbow.drl.arm import JOINTS  # noqa: E402
 
 log = logging.getLogger(__name__)
 FIXED = ("intact", "locked")
@@ -118,28 +121,38 @@ def _qpos(row) -> np.ndarray:
     return np.deg2rad([angles.get(j, 0.0) for j in JOINTS])
 
 
-def _camera_xml(user: User) -> str:
-    """A camera in front of and to the right of the shoulder, Y up (the model's frame)."""
+def _scene_xml(user: User) -> str:
+    """A camera in front of, above and to the right of the reaching workspace (Y up, the
+    model's frame) and a light above it."""
     s = np.asarray(user.traits.segments.shoulder, float)
-    pos = s + np.array([1.3, 0.25, 0.9])
-    forward = (s + np.array([0.35, -0.2, 0.1]) - pos) / np.linalg.norm(s - pos)
+    centre = s + np.array([0.35, -0.15, 0.05])
+    pos = centre + np.array([1.1, 0.45, 0.75])
+    forward = (centre - pos) / np.linalg.norm(centre - pos)
     up = np.array([0.0, 1.0, 0.0]) - forward * forward[1]
     up /= np.linalg.norm(up)
     right = np.cross(forward, up)
     axes = " ".join(f"{v:.5f}" for v in (*right, *up))
-    return f'<camera name="view" pos="{pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}" xyaxes="{axes}"/>'
+    light = centre + np.array([0.5, 1.5, 0.5])
+    return (
+        f'<camera name="view" pos="{pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}" xyaxes="{axes}"/>'
+        f'<light pos="{light[0]:.3f} {light[1]:.3f} {light[2]:.3f}" dir="-0.3 -1 -0.3" '
+        'diffuse="0.9 0.9 0.9"/>'
+    )
 
 
 def _mujoco_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) -> list:
     """Offscreen MuJoCo renders (EGL), one RGB image per condition and frame."""
     import mujoco
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from synergy_elbow.cohort.geometry import p3_rest
     from synergy_elbow.drl.arm import ArmConfig, build_mjcf
 
-    xml = build_mjcf(ArmConfig(), user.traits.segments, p3_rest(user.cohort, user.traits), user.targets)
-    model = mujoco.MjModel.from_xml_string(xml.replace("<worldbody>", "<worldbody>" + _camera_xml(user), 1))
+    xml = build_mjcf(
+        ArmConfig(), user.traits.segments, p3_rest(user.cohort, user.traits), user.targets
+    )
+    xml = xml.replace("<worldbody>", "<worldbody>" + _scene_xml(user), 1)
+    visual = '<visual><headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/></visual>'
+    model = mujoco.MjModel.from_xml_string(xml.replace("<worldbody>", visual + "<worldbody>", 1))
     data = mujoco.MjData(model)
     renderer = mujoco.Renderer(model, size, size)
     out = []
@@ -150,11 +163,23 @@ def _mujoco_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) ->
             row = seq.iloc[min(i, len(seq) - 1)]
             data.qpos[:] = _qpos(row)
             mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)  # the camera and light follow the new pose
             renderer.update_scene(data, camera="view")
             images.append(renderer.render().copy())
-        out.append(np.concatenate(images, axis=1))
+        out.append(_labelled(np.concatenate(images, axis=1), list(sequences), size))
     renderer.close()
     return out
+
+
+def _labelled(image: np.ndarray, names: Sequence[str], size: int) -> np.ndarray:
+    """The condition's name at the top of each panel."""
+    from PIL import Image, ImageDraw
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    for k, name in enumerate(names):
+        draw.text((k * size + 8, 6), name, fill=(255, 255, 255))
+    return np.asarray(picture)
 
 
 def _matplotlib_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) -> list:
@@ -169,12 +194,16 @@ def _matplotlib_frames(user: User, sequences: dict[str, pd.DataFrame], size: int
     targets = np.array([user.targets[k] for k in sorted(user.targets)])
     n = max(len(s) for s in sequences.values())
     fig = plt.figure(figsize=(3 * len(sequences), 3), dpi=size / 3)
-    axes = [fig.add_subplot(1, len(sequences), k + 1, projection="3d") for k in range(len(sequences))]
+    axes = [
+        fig.add_subplot(1, len(sequences), k + 1, projection="3d") for k in range(len(sequences))
+    ]
     out = []
     for i in range(n):
         for ax, (name, seq) in zip(axes, sequences.items(), strict=True):
             row = seq.iloc[min(i, len(seq) - 1)]
-            pts = arm_points({c: row[c] for c in ("sh_x", "sh_y", "sh_z", "el_x", "el_y")}, user.traits.segments)
+            pts = arm_points(
+                {c: row[c] for c in ("sh_x", "sh_y", "sh_z", "el_x", "el_y")}, user.traits.segments
+            )
             chain = np.array([pts[k] for k in ("shoulder", "elbow", "wrist", "fingertip")])
             ax.cla()
             ax.plot(chain[:, 0], chain[:, 2], chain[:, 1], "-o", color="tab:brown", lw=3, ms=3)
@@ -212,13 +241,17 @@ def animate(
         images, renderer = _matplotlib_frames(user, sequences, size), "matplotlib"
     pictures = [Image.fromarray(im) for im in images]
     tmp = gif_path + ".tmp.gif"
-    pictures[0].save(tmp, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0)
+    pictures[0].save(
+        tmp, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0
+    )
     os.replace(tmp, gif_path)
     pictures[len(pictures) // 2].save(still_path)
     return renderer
 
 
-def summary_markdown(table: pd.DataFrame, *, synthetic: bool, renderer: str, radius_m: float) -> str:
+def summary_markdown(
+    table: pd.DataFrame, *, synthetic: bool, renderer: str, radius_m: float
+) -> str:
     """The closed-loop results beside the source's claim (SPEC §8: the amputee, in VR,
     reached every target), with the synthetic-data caveat."""
     caveat = (
@@ -253,8 +286,8 @@ def summary_markdown(table: pd.DataFrame, *, synthetic: bool, renderer: str, rad
     intact = table.set_index("condition").loc["intact"]
     lines += [
         "",
-        f"Intact touched {intact['touched']} of {intact['episodes']} (the upper bound of this "
-        "user model); the locked elbow is the lower bound."
+        f"Intact touched {int(intact['touched'])} of {int(intact['episodes'])} (the upper "
+        "bound of this user model); the locked elbow is the lower bound."
         + (f" The best export here is `{best}`." if best else ""),
         "",
         f"The animation ({renderer}) shows one user reaching every target with the intact arm, "

@@ -61,11 +61,21 @@ def run_subject(
             for condition in ["intact", "locked", *exports]:
                 rng = episode_rng(seed, subject, target, repetition)
                 source = sources(
-                    user, {condition: exports[condition]} if condition in exports else {},
-                    live_cfg=live_cfg, control=control, task=task, tau_s=tau_s, rng=rng,
+                    user,
+                    {condition: exports[condition]} if condition in exports else {},
+                    live_cfg=live_cfg,
+                    control=control,
+                    task=task,
+                    tau_s=tau_s,
+                    rng=rng,
                 )[condition]
                 found, path = run_episode(user, source, target, control=control, task=task, rng=rng)
-                keys = {"condition": condition, "subject": subject, "target": target, "repetition": repetition}
+                keys = {
+                    "condition": condition,
+                    "subject": subject,
+                    "target": target,
+                    "repetition": repetition,
+                }
                 rows.append({**keys, **found})
                 frames.append(path.assign(**keys))
         log.info("%s: repetition %d of %d done", subject, repetition, repetitions)
@@ -73,7 +83,9 @@ def run_subject(
     intact = episodes[episodes["condition"] == "intact"].set_index(["target", "repetition"])
     ref = intact["shoulder_range_deg"]
     idx = pd.MultiIndex.from_frame(episodes[["target", "repetition"]])
-    episodes["shoulder_excursion_deg"] = episodes["shoulder_range_deg"].to_numpy() - ref.reindex(idx).to_numpy()
+    episodes["shoulder_excursion_deg"] = (
+        episodes["shoulder_range_deg"].to_numpy() - ref.reindex(idx).to_numpy()
+    )
     return {"episodes": episodes, "frames": pd.concat(frames, ignore_index=True)}
 
 
@@ -81,9 +93,7 @@ def configs(cfg: Mapping) -> tuple[ControlConfig, TaskConfig, float]:
     """The motor-control model, the task and the actuator lag from ``study3.closed_loop``
     (and the touch radius)."""
     c = cfg["closed_loop"]
-    control = ControlConfig(
-        **{k: c[k] for k in ControlConfig.__dataclass_fields__ if k in c}
-    )
+    control = ControlConfig(**{k: c[k] for k in ControlConfig.__dataclass_fields__ if k in c})
     task = TaskConfig(
         radius_m=float(cfg["radius_m"]),
         **{k: c[k] for k in TaskConfig.__dataclass_fields__ if k in c and k != "radius_m"},

@@ -108,8 +108,12 @@ class LivePredictor:
     def __init__(self, module, meta, cfg: LiveConfig, rng: np.random.Generator, noise_deg: float):
         self.columns = list(meta["columns"])
         members = int(meta.get("members", 1))
-        predictor = Predictor(module, n_inputs=len(self.columns), window=int(meta["window"]), members=members)
-        self.handler = FrameHandler(predictor, cfg, outputs=tuple(meta.get("outputs", ("el_x", "el_y"))))
+        predictor = Predictor(
+            module, n_inputs=len(self.columns), window=int(meta["window"]), members=members
+        )
+        self.handler = FrameHandler(
+            predictor, cfg, outputs=tuple(meta.get("outputs", ("el_x", "el_y")))
+        )
         self.rng, self.noise = rng, noise_deg
         self.seq = 0
 
@@ -120,7 +124,9 @@ class LivePredictor:
     def __call__(self, shoulder, head, planned):
         angles = dict(zip(SHOULDER_JOINTS, shoulder, strict=True))
         angles |= dict(zip(("hd_x", "hd_y", "hd_z"), head, strict=True))
-        values = np.array([angles[c] for c in self.columns]) + self.noise * self.rng.standard_normal(len(self.columns))
+        values = np.array(
+            [angles[c] for c in self.columns]
+        ) + self.noise * self.rng.standard_normal(len(self.columns))
         d = self.handler.frame(Frame(self.seq, self.seq / FS_HZ, tuple(float(v) for v in values)))
         self.seq += 1
         return d.output
@@ -148,7 +154,9 @@ def _head_at(user: User, t: float, start: FloatArray, goal: FloatArray) -> Float
     return start + s * (goal - start)
 
 
-def _phase(user, source, planner, shoulder, elbow, head0, head1, *, control, task, rng, until, stop):
+def _phase(
+    user, source, planner, shoulder, elbow, head0, head1, *, control, task, rng, until, stop
+):
     """Simulate frames until ``until(t)``; returns the recorded rows and the final state."""
     dt = 1.0 / FS_HZ
     delay = int(round(control.feedback_delay_s / dt))
@@ -173,7 +181,23 @@ def _phase(user, source, planner, shoulder, elbow, head0, head1, *, control, tas
             return rows, shoulder, elbow
 
 
-COLUMNS = ["t_s", "sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z", "x_m", "y_m", "z_m", "plan_x_m", "plan_y_m", "plan_z_m"]
+COLUMNS = [
+    "t_s",
+    "sh_x",
+    "sh_y",
+    "sh_z",
+    "el_x",
+    "el_y",
+    "hd_x",
+    "hd_y",
+    "hd_z",
+    "x_m",
+    "y_m",
+    "z_m",
+    "plan_x_m",
+    "plan_y_m",
+    "plan_z_m",
+]
 
 
 def run_episode(
@@ -202,14 +226,38 @@ def run_episode(
         return bool(touched) and t >= touched[0] + task.hold_s
 
     reach, shoulder, elbow = _phase(
-        user, source, planner, shoulder, elbow, neutral, look, control=control, task=task,
-        rng=rng, until=lambda t: t >= task.time_limit_s, stop=touch,
+        user,
+        source,
+        planner,
+        shoulder,
+        elbow,
+        neutral,
+        look,
+        control=control,
+        task=task,
+        rng=rng,
+        until=lambda t: t >= task.time_limit_s,
+        stop=touch,
     )
     rest_tip = user.tip(*user.rest())
-    back = Planner(user.tip(shoulder, elbow), rest_tip, user.reach_time(float(np.linalg.norm(goal - rest_tip)), rng))
+    back = Planner(
+        user.tip(shoulder, elbow),
+        rest_tip,
+        user.reach_time(float(np.linalg.norm(goal - rest_tip)), rng),
+    )
     ret, _, _ = _phase(
-        user, source, back, shoulder, elbow, look, neutral, control=control, task=task, rng=rng,
-        until=lambda t: t >= min(back.end_s + 0.3, task.return_limit_s), stop=lambda t, tip: False,
+        user,
+        source,
+        back,
+        shoulder,
+        elbow,
+        look,
+        neutral,
+        control=control,
+        task=task,
+        rng=rng,
+        until=lambda t: t >= min(back.end_s + 0.3, task.return_limit_s),
+        stop=lambda t, tip: False,
     )
     frames = pd.concat(
         [
@@ -221,7 +269,9 @@ def run_episode(
     return measures(frames, start, goal, touched[0] if touched else None, task=task), frames
 
 
-def measures(frames: pd.DataFrame, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig) -> dict:
+def measures(
+    frames: pd.DataFrame, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig
+) -> dict:
     """Per episode: touched, movement time, path ratio, shoulder range, settled."""
     reach = frames[frames["phase"] == "reach"]
     upto = reach if touched_s is None else reach[reach["t_s"] <= touched_s]
@@ -231,7 +281,9 @@ def measures(frames: pd.DataFrame, start: FloatArray, goal: FloatArray, touched_
     all_tip = reach[["x_m", "y_m", "z_m"]].to_numpy(float)
     closest = float(np.linalg.norm(all_tip - goal, axis=1).min())
     window = reach[reach["t_s"] >= reach["t_s"].max() - task.settle_window_s]
-    swings = max(reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ("el_x", "el_y"))
+    swings = max(
+        reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ("el_x", "el_y")
+    )
     sh = upto[list(SHOULDER_JOINTS)].to_numpy(float)
     return {
         "touched": touched_s is not None,
