@@ -478,6 +478,8 @@ study3:
     animation_subject: null
   # the live path (docs/realtime.md): training filter of the exports, frame rules of the service, the ensemble
   live:
+    # the service low-passes every input causally (preprocess.filter's design; off: raw frames, also for the live-path cases and the causal training data)
+    filter: true
     # inputs the exported generic models are trained on: zero_phase = the offline study's sosfiltfilt; causal = low-passed as the live path does (docs/study3.md: chosen by measurement)
     train_filter: "causal"
     # an input angle beyond ±this is a bad frame (out_of_range), deg

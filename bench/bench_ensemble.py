@@ -70,8 +70,17 @@ def main() -> None:
         "train_session": cfg["preprocess"]["train_session"][s3["protocol"]],
         "filter": cfg["preprocess"]["filter"],
         "fs_hz": cfg["preprocess"]["fs_hz"],
-        "live": {k: live[k] for k in ("input_bound_deg", "rom_deg", "max_jump", "resync_frames")}
-        | {"unsure_sd_deg": live["unsure_sd_deg"]},
+        "live": {
+            k: live[k]
+            for k in (
+                "filter",
+                "input_bound_deg",
+                "rom_deg",
+                "max_jump",
+                "resync_frames",
+                "unsure_sd_deg",
+            )
+        },
     }
     rules = live_rules(slice_)
     raw = args.workdir / cfg["data"]["folder"] / s3["protocol"]

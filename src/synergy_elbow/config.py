@@ -337,6 +337,11 @@ class EnsembleConfig(_Strict):
 
 
 class LiveConfig(_Strict):
+    filter: bool = Field(
+        True,
+        description="the service low-passes every input causally (preprocess.filter's design; "
+        "off: raw frames, also for the live-path cases and the causal training data)",
+    )
     train_filter: Literal["zero_phase", "causal"] = Field(
         "causal",
         description="inputs the exported generic models are trained on: zero_phase = the "

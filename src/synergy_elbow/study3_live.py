@@ -52,7 +52,7 @@ def live_rules(cfg: Mapping) -> LiveConfig:
     order), ``fs_hz`` and ``live`` (input bound, range of motion, sequence limits, unsure)."""
     live = dict(cfg["live"])
     return LiveConfig(
-        filter=True,
+        filter=bool(live.get("filter", True)),
         cutoff_hz=float(cfg["filter"]["cutoff_hz"]),
         order=int(cfg["filter"]["order"]),
         fs_hz=float(cfg["fs_hz"]),
