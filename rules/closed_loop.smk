@@ -61,7 +61,11 @@ rule summarise_closed_loop_study3:
             caption="../report/closed_loop_animation.rst",
             category="Closed loop",
         ),
-        still="results/study3/closed_loop/reaching_still.png",
+        still=as_report(
+            "results/study3/closed_loop/reaching_still.png",
+            caption="../report/closed_loop_still.rst",
+            category="Closed loop",
+        ),
         summary=as_report(
             "results/study3/closed_loop/summary.md",
             caption="../report/closed_loop_summary.rst",

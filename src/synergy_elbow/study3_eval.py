@@ -228,7 +228,7 @@ def amputee_validation(
 
 
 def export_checked(
-    model_paths: Sequence[str],
+    model_paths: str | Sequence[str],
     out_path: str,
     movements: pd.DataFrame,
     *,
@@ -243,6 +243,8 @@ def export_checked(
     from synergy_elbow.realtime.export import export_ensemble, export_torchscript, load_realtime
     from synergy_elbow.train import make_windows
 
+    if isinstance(model_paths, str | Path):
+        model_paths = [str(model_paths)]
     if len(model_paths) == 1:
         export_torchscript(model_paths[0], out_path, live=live)
     else:
