@@ -474,8 +474,12 @@ study3:
     swing_deg: 0.5
     # rest frames streamed before the target appears, s
     warmup_s: 0.5
+    # P3 subjects simulated as users; null = every P3 subject
+    subjects: null
     # subject of the animation and path figure; null = the first
     animation_subject: null
+    # frames per second of the animation (GIF)
+    animation_fps: 12
   # the live path (docs/realtime.md): training filter of the exports, frame rules of the service, the ensemble
   live:
     # the service low-passes every input causally (preprocess.filter's design; off: raw frames, also for the live-path cases and the causal training data)

@@ -85,6 +85,7 @@ rule summarise_closed_loop_study3:
             "amputees": S3_AMPUTEES,
             "synthetic": SYNTHETIC,
             "animation_subject": S3_ANIMATED,
+            "animation_fps": S3["closed_loop"]["animation_fps"],
             "radius_m": S3["touch_radius_m"],
             "cohort": config["data"]["synthetic"],
         },

@@ -349,7 +349,19 @@ def s3_healthy_inputs():
 
 
 # --- closed loop ---------------------------------------------------------------------------
-S3_CLOSED_LOOP = S3_SUBJECTS + S3_AMPUTEES
+_unknown = sorted(
+    set(S3["closed_loop"]["subjects"] or []) - set(S3_SUBJECTS + S3_AMPUTEES)
+)
+if _unknown:
+    raise ValueError(
+        f"config key study3.closed_loop.subjects: {_unknown} are not P3 subjects "
+        f"({S3_SUBJECTS + S3_AMPUTEES})"
+    )
+S3_CLOSED_LOOP = [
+    s
+    for s in S3_SUBJECTS + S3_AMPUTEES
+    if S3["closed_loop"]["subjects"] is None or s in S3["closed_loop"]["subjects"]
+]
 S3_ANIMATED = S3["closed_loop"]["animation_subject"] or (
     S3_CLOSED_LOOP[0] if S3_CLOSED_LOOP else "none"
 )

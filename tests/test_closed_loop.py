@@ -126,3 +126,11 @@ def test_reversals_count_oscillation_not_a_stop():
     assert reversals(30 * t, min_deg=0.5) == 0
     assert reversals(5 * np.sin(np.pi * t), min_deg=0.5) == 1
     assert reversals(2 * np.sin(2 * np.pi * 3 * t), min_deg=0.5) >= 5
+
+
+def test_scalar_minimum_jerk_is_the_cohorts():
+    from synergy_elbow.closed_loop.user import min_jerk
+    from synergy_elbow.cohort.trajectory import minimum_jerk
+
+    tau = np.linspace(-0.2, 1.2, 57)
+    np.testing.assert_allclose([min_jerk(float(t)) for t in tau], minimum_jerk(tau), atol=1e-15)

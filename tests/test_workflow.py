@@ -46,7 +46,12 @@ TINY = {
         "network": {"conv_channels": 8, "lstm_hidden": 16},
         "training": {"epochs": 4, "min_epochs": 1, "patience": 2},
         "live": {"ensemble": {"members": 3}},
-        "closed_loop": {"time_limit_s": 2.0, "return_limit_s": 1.0},
+        "closed_loop": {
+            "time_limit_s": 3.0,
+            "return_limit_s": 1.0,
+            "subjects": ["A01"],
+            "animation_fps": 4,
+        },
     },
 }
 EXPECTED = {
@@ -76,7 +81,7 @@ EXPECTED = {
     "train_member_study3": 2,
     "live_study3": 1,
     "amputee_live_study3": 1,
-    "closed_loop_study3": 3,
+    "closed_loop_study3": 1,
     "summarise_closed_loop_study3": 1,
 }
 # nested MLflow runs: one per trained model of the grid jobs
@@ -277,10 +282,14 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     assert need | {"shoulder_excursion_deg"} <= set(episodes.columns)
     exports = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "g_6dof_ensemble"}
     assert set(episodes["condition"]) == {"intact", "locked"} | exports
-    assert set(episodes["subject"]) == {"S01", "S02", "A01"}
+    assert set(episodes["subject"]) == {"A01"}  # the tiny config simulates one user
     per = episodes.groupby("condition").size()
-    assert (per == 3 * 8).all()  # subjects x targets x 1 repetition
-    assert (folder / "reaching.gif").stat().st_size > 50_000
+    assert (per == 8).all()  # targets x 1 repetition
+    intact = episodes[episodes["condition"] == "intact"]
+    assert (
+        intact["touched"].all() and not episodes[episodes["condition"] == "locked"]["touched"].any()
+    )
+    assert (folder / "reaching.gif").stat().st_size > 20_000
     assert "all 8 touched" in (folder / "summary.md").read_text()
 
 

@@ -35,7 +35,7 @@ def main(smk) -> None:
     plot_paths(frames, user.targets, out.paths, subject=who)
     shown = ["intact", "locked"] + ([best_model(table)] if best_model(table) else [])
     first = frames[frames["repetition"] == 1]
-    renderer = animate(first, user, shown, out.animation, out.still)
+    renderer = animate(first, user, shown, out.animation, out.still, fps=cfg["animation_fps"])
     text = summary_markdown(
         table, synthetic=cfg["synthetic"], renderer=renderer, radius_m=cfg["radius_m"]
     )

@@ -419,8 +419,14 @@ class ClosedLoopConfig(_Strict):
     warmup_s: float = Field(
         0.5, ge=0, description="rest frames streamed before the target appears, s"
     )
+    subjects: list[str] | None = Field(
+        None, description="P3 subjects simulated as users; null = every P3 subject"
+    )
     animation_subject: str | None = Field(
         None, description="subject of the animation and path figure; null = the first"
+    )
+    animation_fps: int = Field(
+        12, ge=1, le=60, description="frames per second of the animation (GIF)"
     )
 
 

@@ -23,9 +23,9 @@ from synergy_elbow.closed_loop.user import (
     FloatArray,
     Planner,
     User,
+    min_jerk,
     shoulder_step,
 )
-from synergy_elbow.cohort.trajectory import minimum_jerk
 from synergy_elbow.realtime.live import LiveConfig
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import Frame
@@ -150,8 +150,7 @@ class LiveElbow(ProsthesisElbow):
 
 def _head_at(user: User, t: float, start: FloatArray, goal: FloatArray) -> FloatArray:
     lead, dur = user.traits.gaze_lead_s, user.traits.head_duration_s
-    s = float(minimum_jerk(np.array([(t + lead) / dur]))[0])
-    return start + s * (goal - start)
+    return start + min_jerk((t + lead) / dur) * (goal - start)
 
 
 def _phase(
@@ -239,7 +238,7 @@ def run_episode(
         until=lambda t: t >= task.time_limit_s,
         stop=touch,
     )
-    rest_tip = user.tip(*user.rest())
+    rest_tip = user.rest_tip
     back = Planner(
         user.tip(shoulder, elbow),
         rest_tip,

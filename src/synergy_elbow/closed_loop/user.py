@@ -22,7 +22,6 @@ from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.cohort.recording import _joint_angles, _style_swivel  # the cohort's posture
 from synergy_elbow.cohort.schedule import reach_duration
 from synergy_elbow.cohort.traits import SubjectTraits, draw_traits
-from synergy_elbow.cohort.trajectory import minimum_jerk
 from synergy_elbow.drl.arm import JOINTS, ArmConfig, build_mjcf
 
 FloatArray = NDArray[np.float64]
@@ -68,6 +67,7 @@ class User:
         self.site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "fingertip")
         self._jac = np.zeros((3, self.model.nv))
         self.range_deg = {j: ArmConfig().range_deg[j] for j in JOINTS}
+        self.rest_tip = self.tip(*self.rest())
 
     def _set(self, shoulder: FloatArray, elbow: FloatArray) -> None:
         q = dict(zip(SHOULDER_JOINTS, shoulder, strict=True)) | {"el_x": elbow[0], "el_y": elbow[1]}
@@ -95,8 +95,7 @@ class User:
     def intact_elbow(self, tip: FloatArray) -> FloatArray:
         """The elbow the user's own arm would have with the fingertip at ``tip``: the
         cohort's redundancy resolution (preferred swivel, palm-down pronation share)."""
-        rest_tip = self.tip(*self.rest())
-        swivel = _style_swivel(self.cohort, "P3", self.traits, rest_tip, tip[None, :])
+        swivel = _style_swivel(self.cohort, "P3", self.traits, self.rest_tip, tip[None, :])
         angles = _joint_angles(self.cohort, self.traits, tip[None, :], swivel)
         return np.array([angles["el_x"][0], angles["el_y"][0]])
 
@@ -125,6 +124,12 @@ def make_user(cohort: CohortConfig, seed: int, subject: str, segments=None) -> U
     return User(traits, cohort, targets, p3_rest_angles(cohort, traits), model)
 
 
+def min_jerk(tau: float) -> float:
+    """``cohort.trajectory.minimum_jerk`` of one phase (scalar, for the per-frame loop)."""
+    t = min(max(tau, 0.0), 1.0)
+    return t**3 * (10.0 - 15.0 * t + 6.0 * t * t)
+
+
 class Planner:
     """Minimum-jerk fingertip plans, re-planned from the (delayed) view of the arm."""
 
@@ -144,8 +149,7 @@ class Planner:
     def at(self, t: float, dt: float) -> tuple[FloatArray, FloatArray]:
         """Planned position and velocity at ``t``."""
         tau = (t - self.t0) / self.duration
-        s0 = float(minimum_jerk(np.array([tau]))[0])
-        s1 = float(minimum_jerk(np.array([tau + dt / self.duration]))[0])
+        s0, s1 = min_jerk(tau), min_jerk(tau + dt / self.duration)
         delta = self.goal - self.start
         return self.start + s0 * delta, (s1 - s0) * delta / dt
 
