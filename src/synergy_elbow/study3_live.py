@@ -305,7 +305,7 @@ def live_evaluation(
         took = time.perf_counter() - start
         log.info("%s: cases a-c on %d subjects, %.1f s", name, len(subjects), took)
     scores = pd.concat(parts, ignore_index=True)
-    measures = pd.DataFrame(columns=["members"])
+    measures = pd.DataFrame({"members": pd.Series([], dtype="int64")})  # no ensemble
     if ensemble is not None:
         found = ensemble_measures(
             load_realtime(ensemble[0]), load_realtime(ensemble[1]), subjects, rules=rules
