@@ -139,7 +139,7 @@ class FrameLog:
 
 class LatencyHistogram:
     """Streaming latency quantiles in bounded memory: log-spaced bins 1 % wide from 1 µs to
-    100 s (1,852 counters), so a quantile is within 1 % of the exact one however long the
+    100 s (1,853 counters), so a quantile is within 1 % of the exact one however long the
     service runs; count, mean and max are exact."""
 
     LOW_S = 1e-6
