@@ -6,7 +6,7 @@ rule closed_loop_study3:
     input:
         exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
         meta=lambda w: s3_meta(w.subject),
-        code=pkg("closed_loop", "realtime", "cohort", "drl", "kinematics", "targets"),
+        code=script_code("closed_loop_study3.py"),
     output:
         episodes="results/study3/closed_loop/{subject}/episodes.parquet",
         frames="results/study3/closed_loop/{subject}/frames.parquet",
@@ -42,7 +42,7 @@ rule summarise_closed_loop_study3:
             f"results/study3/closed_loop/{s}/frames.parquet" for s in S3_CLOSED_LOOP
         ],
         meta=s3_meta(S3_ANIMATED),
-        code=pkg("closed_loop", "cohort", "drl", "kinematics", "tables"),
+        code=script_code("summarise_closed_loop_study3.py"),
     output:
         csv="results/study3/closed_loop/episodes.csv",
         table="results/study3/closed_loop/conditions.parquet",

@@ -5,6 +5,7 @@ from pathlib import Path
 from synergy_elbow.config import validate_config
 from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
 from synergy_elbow import tracking
+from synergy_elbow.codedeps import import_closure
 from synergy_elbow.io import available_columns, read_meta, sidecar_paths
 from synergy_elbow.io.folder import discover_recordings, load_options
 from synergy_elbow.study2_grid import DRL, evaluated_on, model_names, parse_model
@@ -42,6 +43,13 @@ def _discover(protocol):
     return [(s, k) for s, k, _ in found]
 
 
+# What one synthetic recording reads: the cohort's parameters, not how many subjects it has
+# (those only decide which recordings exist), so a new subject leaves the others' alone.
+COHORT_RECORDING_CFG = {
+    k: v
+    for k, v in config["data"]["synthetic"].items()
+    if k not in ("subjects", "amputees")
+}
 FOLDER_FILES = {}
 RECORDINGS = {p: _discover(p) for p in PROTOCOLS}
 
@@ -68,13 +76,10 @@ def elbow_subjects(protocol):
     return [s for s in subjects(protocol) if has_elbow(protocol, s)]
 
 
-def pkg(*modules):
-    """Package sources behind a step; a change to them re-runs it."""
-    paths = []
-    for name in modules:
-        source = PKG / f"{name}.py"
-        paths += [source] if source.exists() else sorted((PKG / name).glob("*.py"))
-    return [str(p) for p in paths]
+def script_code(script):
+    """The package sources a rule's script can run (its import closure, computed from the
+    code): a change to any of them re-runs the rule."""
+    return [str(p) for p in import_closure(ROOT / "workflow_scripts" / script, PKG)]
 
 
 def as_report(path, **options):
@@ -219,7 +224,8 @@ S3_SPLIT = {
     **{k: S3[k] for k in ("protocol", "test_session", "test_repetitions", "inputs")},
     "train_session": S3_TRAIN_SESSION,
 }
-S3_TRAIN_CFG = {
+# What training one set of models reads (the P-Models are per subject: no subject list).
+S3_MODEL_CFG = {
     **S3_SPLIT,
     **{
         k: S3[k]
@@ -230,13 +236,16 @@ S3_TRAIN_CFG = {
             "network",
             "training",
             "train_stride",
-            "generic_repetitions",
-            "average_time_base",
         )
     },
     "n_samples": config["preprocess"]["n_samples"],
-    "fs_hz": config["preprocess"]["fs_hz"],
     "variance_threshold": config["synergies"]["variance_threshold"],
+}
+# What pooling the generic data reads: the subjects and how their repetitions are pooled.
+S3_GENERIC_CFG = {
+    **S3_MODEL_CFG,
+    **{k: S3[k] for k in ("generic_repetitions", "average_time_base")},
+    "fs_hz": config["preprocess"]["fs_hz"],
     "subjects": S3_SUBJECTS,
 }
 S3_EVAL_CFG = {

@@ -4,7 +4,7 @@ if SYNTHETIC:
 
     rule generate_recording:
         input:
-            code=pkg("cohort", "kinematics", "io/__init__", "io/plain"),
+            code=script_code("generate_recording.py"),
         output:
             csv=f"{RAW}/{{protocol}}/{{subject}}/{{session}}.csv",
             events=f"{RAW}/{{protocol}}/{{subject}}/{{session}}.events.csv",
@@ -18,7 +18,7 @@ if SYNTHETIC:
             mem_mb=500,
             runtime=5,
         params:
-            cfg=config["data"]["synthetic"],
+            cfg=COHORT_RECORDING_CFG,
             seed=config["seed"],
         script:
             "../workflow_scripts/generate_recording.py"
@@ -39,7 +39,7 @@ rule cohort_sanity:
             for k in sessions(p, s)
             if SYNTHETIC or os.path.exists(f"{RAW}/{p}/{s}/{k}.json")
         ],
-        code=pkg("sanity", "kinematics"),
+        code=script_code("cohort_sanity.py"),
     output:
         metrics="results/data/sanity/metrics.parquet",
         summary_csv="results/data/sanity/summary.csv",

@@ -4,7 +4,7 @@
 rule preprocess_recording:
     input:
         unpack(raw_recording),
-        code=pkg("preprocess", "io", "tables", "targets", "kinematics"),
+        code=script_code("preprocess_recording.py"),
     output:
         movements="results/preprocess/{protocol}/{subject}/{session}.movements.parquet",
     log:
@@ -28,7 +28,7 @@ rule preprocess_recording:
 rule average_movements:
     input:
         movements=subject_movements,
-        code=pkg("preprocess", "tables"),
+        code=script_code("average_movements.py"),
     output:
         averages="results/preprocess/{protocol}/{subject}/averages.parquet",
         scaling="results/preprocess/{protocol}/{subject}/scaling.parquet",

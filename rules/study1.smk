@@ -4,15 +4,7 @@
 rule train_study1:
     input:
         unpack(study1_inputs),
-        code=pkg(
-            "study1",
-            "study1_grid",
-            "models",
-            "train",
-            "synergy",
-            "preprocess",
-            "tables",
-        ),
+        code=script_code("train_study1.py"),
     output:
         models=expand("results/study1/{{subject}}/models/{name}.pt", name=S1_MODELS),
         metrics="results/study1/{subject}/metrics.parquet",
@@ -62,7 +54,7 @@ rule cross_subject_study1:
             ".movements.parquet",
             subject=S1_SUBJECTS,
         ),
-        code=pkg("study1", "study1_grid", "models", "train", "tables"),
+        code=script_code("cross_subject_study1.py"),
     output:
         table="results/study1/cross_subject.parquet",
         csv="results/study1/cross_subject.csv",
@@ -88,7 +80,7 @@ rule statistics_study1:
         metrics=expand("results/study1/{subject}/metrics.parquet", subject=S1_SUBJECTS),
         cross="results/study1/cross_subject.parquet",
         predictions=f"results/study1/{S1_TRACE}/predictions.parquet",
-        code=pkg("study1_stats", "stats", "figures_study1", "tables"),
+        code=script_code("statistics_study1.py"),
     output:
         tables=expand("results/study1/tables/{name}.parquet", name=S1_TABLES),
         csv=expand("results/study1/tables/{name}.csv", name=S1_TABLES),

@@ -3,7 +3,7 @@
 
 rule train_sac:
     input:
-        code=pkg("drl/__init__", "drl/arm", "drl/env", "drl/task", "drl/sac"),
+        code=script_code("train_sac.py"),
     output:
         policy="results/study2/drl/policy.zip",
         checkpoints=directory("results/study2/drl/checkpoints"),
@@ -34,7 +34,7 @@ rule train_sac:
 rule rollout_drl:
     input:
         policy=rules.train_sac.output.policy,
-        code=pkg("drl/__init__", "drl/arm", "drl/env", "drl/task", "drl/rollout", "io"),
+        code=script_code("rollout_drl.py"),
     output:
         csv=f"{S2_RAW_DRL}.csv",
         events=f"{S2_RAW_DRL}.events.csv",
@@ -69,15 +69,7 @@ rule rollout_drl:
 rule train_study2:
     input:
         unpack(study2_inputs),
-        code=pkg(
-            "study2",
-            "study2_grid",
-            "models",
-            "train",
-            "preprocess",
-            "tables",
-            "kinematics",
-        ),
+        code=script_code("train_study2.py"),
     output:
         model="results/study2/models/{model}.pt",
         metrics="results/study2/scores/{model}.metrics.parquet",
@@ -130,7 +122,7 @@ rule statistics_study2:
         ),
         tracking=rules.rollout_drl.output.tracking,
         drl_meta=rules.rollout_drl.output.meta,
-        code=pkg("study2", "study2_stats", "figures_study2", "stats", "tables"),
+        code=script_code("statistics_study2.py"),
     output:
         tables=expand(
             "results/study2/tables/{name}.{ext}",

@@ -5,7 +5,7 @@
 rule train_pmodels_study3:
     input:
         movements=lambda w: s3_movements(w.subject),
-        code=pkg("study3", "models", "train", "synergy", "preprocess", "tables"),
+        code=script_code("train_pmodels_study3.py"),
     output:
         models=expand(
             "results/study3/pmodels/{{subject}}/{inputs}.pt", inputs=S3_INPUTS
@@ -25,7 +25,7 @@ rule train_pmodels_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_TRAIN_CFG,
+        cfg=S3_MODEL_CFG,
         seed=config["seed"],
     script:
         "../workflow_scripts/train_pmodels_study3.py"
@@ -34,7 +34,7 @@ rule train_pmodels_study3:
 rule generic_data_study3:
     input:
         movements=[f for s in S3_SUBJECTS for f in s3_movements(s, [S3_TRAIN_SESSION])],
-        code=pkg("study3", "synergy", "preprocess", "figures", "tables"),
+        code=script_code("generic_data_study3.py"),
     output:
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
@@ -54,7 +54,7 @@ rule generic_data_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg=S3_TRAIN_CFG,
+        cfg=S3_GENERIC_CFG,
     script:
         "../workflow_scripts/generic_data_study3.py"
 
@@ -64,7 +64,7 @@ rule train_generic_study3:
         data="results/study3/generic/{model}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
-        code=pkg("study3", "models", "train", "synergy", "preprocess", "tables"),
+        code=script_code("train_generic_study3.py"),
     output:
         models=expand("results/study3/models/{{model}}_{inputs}.pt", inputs=S3_INPUTS),
         training="results/study3/models/{model}.training.parquet",
@@ -82,7 +82,7 @@ rule train_generic_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_TRAIN_CFG,
+        cfg=S3_MODEL_CFG,
         seed=config["seed"],
     script:
         "../workflow_scripts/train_generic_study3.py"
@@ -98,14 +98,7 @@ rule evaluate_study3:
         generic=S3_GENERIC_MODELS,
         movements=[f for s in S3_SUBJECTS for f in s3_movements(s)],
         meta=[s3_meta(s) for s in S3_SUBJECTS],
-        code=pkg(
-            "study3",
-            "study3_eval",
-            "study3_reach",
-            "figures_study3",
-            "kinematics",
-            "tables",
-        ),
+        code=script_code("evaluate_study3.py"),
     output:
         metrics="results/study3/evaluation/metrics.parquet",
         predictions="results/study3/evaluation/predictions.parquet",
@@ -152,7 +145,7 @@ rule amputee_study3:
         meta=lambda w: s3_meta(w.subject),
         healthy=[f for s in S3_SUBJECTS for f in s3_movements(s)],
         healthy_meta=[s3_meta(s) for s in S3_SUBJECTS],
-        code=pkg("study3", "study3_eval", "study3_reach", "figures_study3", "tables"),
+        code=script_code("amputee_study3.py"),
     output:
         touch="results/study3/amputee/{subject}/touch.parquet",
         similarity="results/study3/amputee/{subject}/similarity.parquet",
@@ -180,7 +173,7 @@ rule live_movements_study3:
     input:
         recording=lambda w: s3_recording(w.subject, w.session),
         movements=f"results/preprocess/{S3['protocol']}/{{subject}}/{{session}}.movements.parquet",
-        code=pkg("study3_live", "realtime", "io", "preprocess", "tables"),
+        code=script_code("live_movements_study3.py"),
     output:
         movements="results/study3/live/movements/{subject}/{session}.movements.parquet",
     log:
@@ -204,7 +197,7 @@ rule live_generic_data_study3:
             f"results/study3/live/movements/{s}/{S3_TRAIN_SESSION}.movements.parquet"
             for s in S3_SUBJECTS
         ],
-        code=pkg("study3", "preprocess", "tables"),
+        code=script_code("live_generic_data_study3.py"),
     output:
         g_data="results/study3/live/generic/g_data.parquet",
         gavg_data="results/study3/live/generic/gavg_data.parquet",
@@ -217,7 +210,7 @@ rule live_generic_data_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg=S3_TRAIN_CFG,
+        cfg=S3_GENERIC_CFG,
     script:
         "../workflow_scripts/live_generic_data_study3.py"
 
@@ -228,7 +221,7 @@ rule train_live_generic_study3:
         targets="results/study3/generic/{model}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
-        code=pkg("study3", "models", "train", "synergy", "preprocess", "tables"),
+        code=script_code("train_live_generic_study3.py"),
     output:
         models=expand(
             "results/study3/live/models/{{model}}_{inputs}.pt", inputs=S3_INPUTS
@@ -248,7 +241,7 @@ rule train_live_generic_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_TRAIN_CFG,
+        cfg=S3_MODEL_CFG,
         seed=config["seed"],
     script:
         "../workflow_scripts/train_live_generic_study3.py"
@@ -264,7 +257,7 @@ rule train_member_study3:
         targets="results/study3/generic/{model}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
-        code=pkg("study3", "models", "train", "synergy", "preprocess", "tables"),
+        code=script_code("train_member_study3.py"),
     output:
         model="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.pt",
         training="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.training.parquet",
@@ -284,7 +277,7 @@ rule train_member_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_TRAIN_CFG,
+        cfg=S3_MODEL_CFG,
         seed=config["seed"],
     script:
         "../workflow_scripts/train_member_study3.py"
@@ -294,7 +287,7 @@ rule export_study3:
     input:
         unpack(lambda w: s3_export_sources()),
         movements=s3_export_movements(),
-        code=pkg("study3", "study3_eval", "study3_live", "realtime", "tables"),
+        code=script_code("export_study3.py"),
     output:
         models=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
         check="results/study3/export/check.parquet",
@@ -325,14 +318,7 @@ rule live_study3:
         zero_phase=[f"results/study3/models/{n}.pt" for n in S3["export"]],
         causal=[f"results/study3/live/models/{n}.pt" for n in S3["export"]],
         exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
-        code=pkg(
-            "study3_live",
-            "study3",
-            "study3_eval",
-            "study3_reach",
-            "realtime",
-            "tables",
-        ),
+        code=script_code("live_study3.py"),
     output:
         zero_phase=[
             f"results/study3/live/export/zero_phase/{n}.ts" for n in S3["export"]
@@ -378,7 +364,7 @@ rule amputee_live_study3:
         ),
         unpack(lambda w: s3_healthy_inputs()),
         exports=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],
-        code=pkg("study3_live", "study3_eval", "study3_reach", "realtime", "tables"),
+        code=script_code("amputee_live_study3.py"),
     output:
         touch="results/study3/live/amputee/{subject}/touch.parquet",
         similarity="results/study3/live/amputee/{subject}/similarity.parquet",
@@ -424,7 +410,7 @@ rule summarise_study3:
         live_similarity=[
             f"results/study3/live/amputee/{s}/similarity.parquet" for s in S3_AMPUTEES
         ],
-        code=pkg("study3_summary", "tables"),
+        code=script_code("summarise_study3.py"),
     output:
         tables=expand("results/study3/tables/{name}.parquet", name=S3_TABLES),
         csv=expand("results/study3/tables/{name}.csv", name=S3_TABLES),

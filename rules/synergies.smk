@@ -5,7 +5,7 @@ rule fit_synergies:
     input:
         averages="results/preprocess/{protocol}/{subject}/averages.parquet",
         scaling="results/preprocess/{protocol}/{subject}/scaling.parquet",
-        code=pkg("synergy", "figures", "preprocess", "tables"),
+        code=script_code("fit_synergies.py"),
     output:
         weights="results/synergies/{protocol}/{subject}/weights.parquet",
         activations="results/synergies/{protocol}/{subject}/activations.parquet",
@@ -42,7 +42,7 @@ rule summarise_synergies:
             [w.protocol],
             True,
         ),
-        code=pkg("synergy", "tables"),
+        code=script_code("summarise_synergies.py"),
     output:
         table="results/synergies/{protocol}/summary.parquet",
         csv="results/synergies/{protocol}/summary.csv",

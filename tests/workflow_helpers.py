@@ -1,5 +1,6 @@
 """Running the workflow from tests: one snakemake command line for every workflow test."""
 
+import re
 import subprocess
 import sys
 from collections.abc import Mapping
@@ -38,3 +39,22 @@ def snakemake(
             f"{' '.join(cmd)} failed:\n{done.stdout[-4000:]}\n{done.stderr[-8000:]}"
         )
     return done
+
+
+def rule_blocks() -> dict[str, str]:
+    """The text of every rule of the workflow, by rule name."""
+    blocks = {}
+    for smk in sorted((ROOT / "rules").glob("*.smk")):
+        parts = re.split(r"(?m)^ *rule (\w+):\n", smk.read_text())
+        blocks.update(dict(zip(parts[1::2], parts[2::2], strict=True)))
+    return blocks
+
+
+def rule_scripts() -> dict[str, Path]:
+    """The script of every rule that has one, by rule name."""
+    scripts = {}
+    for name, text in rule_blocks().items():
+        found = re.search(r'script:\n\s+"\.\./(workflow_scripts/\w+\.py)"', text)
+        if found:
+            scripts[name] = ROOT / found.group(1)
+    return scripts

@@ -1,0 +1,65 @@
+"""Rules' code inputs are their scripts' import closures, computed from the source."""
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from workflow_helpers import ROOT, rule_blocks, rule_scripts
+
+from synergy_elbow.codedeps import import_closure
+
+PKG = ROOT / "src" / "synergy_elbow"
+
+
+def test_every_rule_with_a_script_declares_its_closure():
+    scripts = rule_scripts()
+    assert len(scripts) >= 28
+    for name, script in scripts.items():
+        text = rule_blocks()[name]
+        assert f'code=script_code("{script.name}")' in text, name
+        assert "pkg(" not in text, name
+
+
+def test_closure_follows_lazy_relative_and_from_imports(tmp_path):
+    root = tmp_path / "synergy_elbow"
+    files = {
+        "__init__.py": "",
+        "a/__init__.py": "",
+        "a/b.py": "from . import c\n",
+        "a/c.py": "from ..d import helper\n",
+        "d.py": "import os\ndef helper():\n    from synergy_elbow.e import f\n",
+        "e.py": "f = 1\n",
+        "unused.py": "",
+        "a/also_unused.py": "",
+    }
+    for rel, text in files.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    script = tmp_path / "script.py"
+    script.write_text("def main():\n    if True:\n        import synergy_elbow.a.b\n")
+    got = {p.relative_to(root.resolve()).as_posix() for p in import_closure(script, root)}
+    assert got == {"__init__.py", "a/__init__.py", "a/b.py", "a/c.py", "d.py", "e.py"}
+
+
+@pytest.mark.parametrize("script", ["train_study1.py", "live_study3.py", "statistics_study2.py"])
+def test_closure_holds_every_module_the_script_really_loads(script):
+    """Static ⊇ dynamic: run the script's own import statements in a fresh interpreter and
+    list the package modules Python loaded."""
+    path = ROOT / "workflow_scripts" / script
+    tree = ast.parse(path.read_text())
+    imports = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
+    code = ast.unparse(ast.Module(body=imports, type_ignores=[]))
+    report = (
+        "import json, sys\n"
+        "print(json.dumps(sorted(m.__file__ for n, m in sys.modules.items()"
+        " if n.startswith('synergy_elbow') and getattr(m, '__file__', None))))"
+    )
+    probe = code + "\n" + report
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    loaded = {Path(p).resolve() for p in json.loads(done.stdout.strip().splitlines()[-1])}
+    static = set(import_closure(path, PKG))
+    assert loaded, script
+    assert loaded <= static, sorted(map(str, loaded - static))
