@@ -25,7 +25,7 @@ from bench_realtime_forward import timed
 
 from synergy_elbow.config import validate_config
 from synergy_elbow.realtime.export import export_ensemble, export_torchscript, load_realtime
-from synergy_elbow.study3_live import ensemble_measures, live_meta, live_rules, live_subject
+from synergy_elbow.studies.study3.live import ensemble_measures, live_meta, live_rules, live_subject
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -40,11 +40,11 @@ from synergy_elbow.realtime.export import (
     export_ensemble,
     export_torchscript,
     load_realtime,
-    realtime_extra,
     save_realtime_source,
 )
 from synergy_elbow.realtime.protocol import parse_output
 from synergy_elbow.realtime.replay import replay
+from synergy_elbow.train import realtime_extra
 
 ROOT = Path(__file__).resolve().parents[1]
 COLUMNS = ["sh_x", "sh_y", "sh_z", "hd_x", "hd_y", "hd_z"]

@@ -1,6 +1,23 @@
 # Stage closed_loop (issue 14, docs/closed_loop.md): the source's reaching test simulated in
 # MuJoCo, a virtual user moving the shoulder and the elbow driven live by each export.
 
+_unknown = sorted(
+    set(S3["closed_loop"]["subjects"] or []) - set(S3_SUBJECTS + S3_AMPUTEES)
+)
+if _unknown:
+    raise ValueError(
+        f"config key study3.closed_loop.subjects: {_unknown} are not P3 subjects "
+        f"({S3_SUBJECTS + S3_AMPUTEES})"
+    )
+S3_CLOSED_LOOP = [
+    s
+    for s in S3_SUBJECTS + S3_AMPUTEES
+    if S3["closed_loop"]["subjects"] is None or s in S3["closed_loop"]["subjects"]
+]
+S3_ANIMATED = S3["closed_loop"]["animation_subject"] or (
+    S3_CLOSED_LOOP[0] if S3_CLOSED_LOOP else "none"
+)
+
 
 rule closed_loop_study3:
     input:

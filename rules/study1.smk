@@ -1,5 +1,18 @@
 # Stage study1 (SPEC §6): per-subject LSTM grids, cross-subject transfer, statistics.
 
+from synergy_elbow.studies.study1 import names as names1
+
+S1 = config["study1"]
+S1_SUBJECTS = elbow_subjects(S1["protocol"]) if S1["protocol"] in PROTOCOLS else []
+S1_TRACE = S1["trace_subject"] or (S1_SUBJECTS[0] if S1_SUBJECTS else "none")
+S1_MODELS = names1.model_names(S1["methodologies"], S1["layers"], S1["inputs"])
+S1_TABLES = names1.table_names(S1["cross_subject"]["inputs"])
+S1_TRAIN_CFG = {
+    **{k: S1[k] for k in ("methodologies", "layers", "inputs", "window", "train_on")},
+    **{k: S1[k] for k in ("lstm", "training")},
+    "train_session": config["preprocess"]["train_session"][S1["protocol"]],
+}
+
 
 rule train_study1:
     input:
@@ -36,24 +49,7 @@ rule train_study1:
 
 rule cross_subject_study1:
     input:
-        models=[
-            f"results/study1/{s}/models/{m}_M{S1['cross_subject']['layers']}_I{i}.pt"
-            for s in S1_SUBJECTS
-            for m in S1["methodologies"]
-            for i in S1["cross_subject"]["inputs"]
-        ],
-        feature_scaling=expand(
-            "results/study1/{subject}/feature_scaling.parquet", subject=S1_SUBJECTS
-        ),
-        weights=expand(
-            f"results/synergies/{S1['protocol']}/{{subject}}/weights.parquet",
-            subject=S1_SUBJECTS,
-        ),
-        test=expand(
-            f"results/preprocess/{S1['protocol']}/{{subject}}/{S1['test_session']}"
-            ".movements.parquet",
-            subject=S1_SUBJECTS,
-        ),
+        unpack(lambda w: cross_subject_inputs()),
         code=script_code("cross_subject_study1.py"),
     output:
         table="results/study1/cross_subject.parquet",
@@ -82,8 +78,7 @@ rule statistics_study1:
         predictions=f"results/study1/{S1_TRACE}/predictions.parquet",
         code=script_code("statistics_study1.py"),
     output:
-        tables=expand("results/study1/tables/{name}.parquet", name=S1_TABLES),
-        csv=expand("results/study1/tables/{name}.csv", name=S1_TABLES),
+        **table_outputs("results/study1/tables", S1_TABLES),
         markdown=as_report(
             "results/study1/tables/tables.md",
             caption="../report/study1_tables.rst",

@@ -1,5 +1,21 @@
 # Stage study2 (SPEC §7): SAC motion cloning, DRL-Data, CNN-LSTM scenarios A and B.
 
+from synergy_elbow.studies.study2 import names as names2
+from synergy_elbow.studies.study2.names import (
+    evaluated_on,
+    model_names,
+    training_sources,
+)
+
+S2 = config["study2"]
+S2_ON = S2["protocol"] in PROTOCOLS
+S2_SUBJECTS = elbow_subjects(S2["protocol"]) if S2_ON else []
+S2_TRACE = S2["trace_subject"] or (S2_SUBJECTS[0] if S2_SUBJECTS else "none")
+S2_TRAIN = config["preprocess"]["train_session"][S2["protocol"]]
+S2_MODELS = model_names(S2_SUBJECTS) if S2_ON else []
+S2_PRE = f"results/preprocess/{S2['protocol']}"
+S2_RAW_DRL = f"{DRL_RAW}/{S2['protocol']}/{DRL_SUBJECT}/{DRL_SESSION}"
+
 
 rule train_sac:
     input:
@@ -124,11 +140,7 @@ rule statistics_study2:
         drl_meta=rules.rollout_drl.output.meta,
         code=script_code("statistics_study2.py"),
     output:
-        tables=expand(
-            "results/study2/tables/{name}.{ext}",
-            name=("scenario_a", "reach", "table_3_1", "anova", "similarity"),
-            ext=("parquet", "csv"),
-        ),
+        **table_outputs("results/study2/tables", names2.TABLES),
         markdown=as_report(
             "results/study2/tables/tables.md",
             caption="../report/study2_tables.rst",

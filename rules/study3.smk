@@ -1,6 +1,88 @@
 # Stage study3 (SPEC §8): synergy-space CNN-LSTM P-Models, G-Model and G-Model-AVG on P3,
 # offline and fingertip evaluation, the amputee validation and the real-time export.
 
+from synergy_elbow.studies.study3 import names as names3
+
+S3 = config["study3"]
+S3_ON = S3["protocol"] in PROTOCOLS
+S3_SUBJECTS = elbow_subjects(S3["protocol"]) if S3_ON else []
+S3_AMPUTEES = (
+    [s for s in subjects(S3["protocol"]) if s not in S3_SUBJECTS] if S3_ON else []
+)
+S3_INPUTS = list(S3["inputs"])
+S3_GENERIC = list(names3.GENERIC_MODELS)
+S3_TRAIN_SESSION = config["preprocess"]["train_session"][S3["protocol"]]
+S3_SESSIONS = [S3_TRAIN_SESSION] + ([S3["test_session"]] if S3["test_session"] else [])
+S3_SPLIT = {
+    **{k: S3[k] for k in ("protocol", "test_session", "test_repetitions", "inputs")},
+    "train_session": S3_TRAIN_SESSION,
+}
+# What training one set of models reads (the P-Models are per subject: no subject list).
+S3_MODEL_CFG = {
+    **S3_SPLIT,
+    **{
+        k: S3[k]
+        for k in (
+            "synergy_dofs",
+            "components",
+            "window",
+            "network",
+            "training",
+            "train_stride",
+        )
+    },
+    "n_samples": config["preprocess"]["n_samples"],
+    "variance_threshold": config["synergies"]["variance_threshold"],
+}
+# What pooling the generic data reads: the subjects and how their repetitions are pooled.
+S3_GENERIC_CFG = {
+    **S3_MODEL_CFG,
+    **{k: S3[k] for k in ("generic_repetitions", "average_time_base")},
+    "fs_hz": config["preprocess"]["fs_hz"],
+    "subjects": S3_SUBJECTS,
+}
+S3_EVAL_CFG = {
+    **S3_SPLIT,
+    "arm": S3["arm"],
+    "fixed_arm": S3["fixed_arm"],
+    "radius_m": S3["touch_radius_m"],
+    "subjects": S3_SUBJECTS,
+    "trace_subject": S3["trace_subject"] or (S3_SUBJECTS[0] if S3_SUBJECTS else "none"),
+}
+S3_GENERIC_MODELS = [
+    f"results/study3/models/{names3.model_file(m, i)}.pt"
+    for m in S3_GENERIC
+    for i in S3_INPUTS
+]
+S3_TABLES = list(names3.TABLES)
+
+
+# --- study 3 through the live path ------------------------------------------------------
+S3_LIVE = S3["live"]
+S3_TEST_SESSION = S3["test_session"] or S3_TRAIN_SESSION
+S3_LIVE_CFG = {
+    "filter": config["preprocess"]["filter"],
+    "fs_hz": config["preprocess"]["fs_hz"],
+    "live": {
+        k: S3_LIVE[k]
+        for k in (
+            "input_bound_deg",
+            "rom_deg",
+            "max_jump",
+            "resync_frames",
+            "unsure_sd_deg",
+        )
+    },
+}
+S3_ENSEMBLE = S3_LIVE["ensemble"]
+S3_MEMBERS = list(range(2, S3_ENSEMBLE["members"] + 1))
+S3_ENSEMBLE_NAME = f"{S3_ENSEMBLE['model']}_ensemble" if S3_MEMBERS else None
+S3_EXPORTS = S3["export"] + ([S3_ENSEMBLE_NAME] if S3_ENSEMBLE_NAME else [])
+S3_MODEL_DIR = {
+    "zero_phase": "results/study3/models",
+    "causal": "results/study3/live/models",
+}
+
 
 rule train_pmodels_study3:
     input:
@@ -90,14 +172,8 @@ rule train_generic_study3:
 
 rule evaluate_study3:
     input:
-        pmodels=[
-            f"results/study3/pmodels/{s}/{i}.pt"
-            for s in S3_SUBJECTS
-            for i in S3_INPUTS
-        ],
+        unpack(lambda w: s3_subject_inputs(S3_SUBJECTS, pmodels=True)),
         generic=S3_GENERIC_MODELS,
-        movements=[f for s in S3_SUBJECTS for f in s3_movements(s)],
-        meta=[s3_meta(s) for s in S3_SUBJECTS],
         code=script_code("evaluate_study3.py"),
     output:
         metrics="results/study3/evaluation/metrics.parquet",
@@ -140,11 +216,10 @@ rule evaluate_study3:
 
 rule amputee_study3:
     input:
+        unpack(lambda w: s3_healthy_inputs()),
         models=S3_GENERIC_MODELS,
         movements=lambda w: s3_movements(w.subject, [S3_TRAIN_SESSION]),
         meta=lambda w: s3_meta(w.subject),
-        healthy=[f for s in S3_SUBJECTS for f in s3_movements(s)],
-        healthy_meta=[s3_meta(s) for s in S3_SUBJECTS],
         code=script_code("amputee_study3.py"),
     output:
         touch="results/study3/amputee/{subject}/touch.parquet",
@@ -412,8 +487,7 @@ rule summarise_study3:
         ],
         code=script_code("summarise_study3.py"),
     output:
-        tables=expand("results/study3/tables/{name}.parquet", name=S3_TABLES),
-        csv=expand("results/study3/tables/{name}.csv", name=S3_TABLES),
+        **table_outputs("results/study3/tables", S3_TABLES),
         markdown=as_report(
             "results/study3/tables/tables.md",
             caption="../report/study3_tables.rst",

@@ -17,8 +17,8 @@ from synergy_elbow.closed_loop.sim import (
 from synergy_elbow.closed_loop.user import ControlConfig, make_user
 from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.models import ModelSpec, build_model
-from synergy_elbow.realtime.export import export_torchscript, load_realtime, realtime_extra
-from synergy_elbow.train import save_model
+from synergy_elbow.realtime.export import export_torchscript, load_realtime
+from synergy_elbow.train import realtime_extra, save_model
 
 SEED = 20230401
 TASK = TaskConfig(time_limit_s=3.0, return_limit_s=1.0)

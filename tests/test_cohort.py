@@ -7,8 +7,9 @@ import pandas as pd
 import pytest
 from pydantic import ValidationError
 
+from synergy_elbow.angles import ARM_ANGLES, HEAD
 from synergy_elbow.cohort import SESSIONS, CohortConfig, generate_recording, subject_ids
-from synergy_elbow.kinematics import ARM_ANGLES, HEAD, ArmSegments, fingertip
+from synergy_elbow.kinematics import ArmSegments, fingertip
 
 CFG = CohortConfig()
 CLEAN = CohortConfig(sensor_noise_deg=(0.0, 0.0), drift_deg_per_sqrt_min=0.0)

@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import synergy_elbow.drl as drl
+from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.cohort.geometry import layout_p2
 from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.drl.env import ReachArmEnv
@@ -19,7 +20,7 @@ from synergy_elbow.drl.rollout import TRACKING_COLUMNS, rollout, run_rollout
 from synergy_elbow.drl.sac import CURVE_COLUMNS, train_sac
 from synergy_elbow.drl.task import cyclic_order
 from synergy_elbow.io import load_recording, read_events, read_meta, write_recording
-from synergy_elbow.kinematics import ARM_ANGLES, arm_points
+from synergy_elbow.kinematics import arm_points
 
 
 @pytest.fixture(scope="module")

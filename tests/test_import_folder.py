@@ -17,13 +17,13 @@ import pytest
 import yaml
 from workflow_helpers import snakemake
 
+from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.cohort import generate_recording
 from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import RecordingError, write_recording
 from synergy_elbow.io.export import angles_to_bvh
 from synergy_elbow.io.folder import discover_recordings
-from synergy_elbow.kinematics import ARM_ANGLES
 from synergy_elbow.preprocess import butterworth_lowpass, segment_recording
 from synergy_elbow.targets import TargetError, assign_targets
 

@@ -16,7 +16,6 @@ from synergy_elbow.realtime.export import (
     export_ensemble,
     export_torchscript,
     load_realtime,
-    realtime_extra,
     save_realtime_source,
 )
 from synergy_elbow.realtime.live import CausalLowpass, LiveConfig, group_delay_ms, live_config
@@ -29,6 +28,7 @@ from synergy_elbow.realtime.protocol import (
 )
 from synergy_elbow.realtime.service import LatencyHistogram
 from synergy_elbow.realtime.simulate import stream_recording
+from synergy_elbow.train import realtime_extra
 
 COLUMNS = ["sh_x", "sh_y", "sh_z"]
 DOFS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
@@ -394,7 +394,7 @@ def test_needed_frames_give_the_same_answers(models):
 
 
 def test_live_movements_carry_the_causally_filtered_inputs():
-    from synergy_elbow.study3_live import frame_index, live_movements
+    from synergy_elbow.studies.study3.live import frame_index, live_movements
 
     n = 600
     raw = _reach(n)

@@ -26,7 +26,6 @@ from synergy_elbow.realtime.export import (
     export_torchscript,
     load_realtime,
     output_map,
-    realtime_extra,
     save_realtime_source,
 )
 from synergy_elbow.realtime.live import LiveConfig
@@ -41,7 +40,7 @@ from synergy_elbow.realtime.protocol import (
 )
 from synergy_elbow.realtime.service import Service, ServiceConfig
 from synergy_elbow.synergy import Synergies
-from synergy_elbow.train import make_windows, predict
+from synergy_elbow.train import make_windows, predict, realtime_extra
 
 COLUMNS = ["sh_x", "sh_y", "sh_z"]
 DOFS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]

@@ -6,19 +6,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from synergy_elbow.metrics import correlation_band, score, tidy_scores
 from synergy_elbow.preprocess import fit_scaling
-from synergy_elbow.study1 import (
-    INPUT_SETS,
+from synergy_elbow.studies.study1.data import (
     add_velocities,
-    correlation_band,
     feature_scaling,
     methodologies,
-    score,
     sequences,
     targets,
-    tidy_scores,
     to_elbow_deg,
 )
+from synergy_elbow.studies.study1.names import INPUT_SETS
 from synergy_elbow.synergy import synergy_tables
 
 ANGLES = ("sh_x", "sh_y", "sh_z", "el_x", "el_y")
@@ -143,7 +141,7 @@ def test_correlation_bands(r, band):
 
 
 def _tiny_grid():
-    from synergy_elbow.study1_grid import GridSpec
+    from synergy_elbow.studies.study1.train import GridSpec
     from synergy_elbow.train import TrainConfig
 
     return GridSpec(
@@ -157,7 +155,7 @@ def _tiny_grid():
 
 
 def test_grid_trains_saves_and_is_deterministic(data, tmp_path):
-    from synergy_elbow.study1_grid import train_subject_grid
+    from synergy_elbow.studies.study1.train import train_subject_grid
     from synergy_elbow.train import load_model, predict
 
     train, fscale, weights = data
@@ -197,13 +195,13 @@ def test_grid_trains_saves_and_is_deterministic(data, tmp_path):
 def test_grid_logs_progress_and_keeps_traces_of_a_reduced_grid(data, tmp_path, caplog):
     from dataclasses import replace
 
-    from synergy_elbow.study1_grid import train_subject_grid
+    from synergy_elbow.studies.study1.train import train_subject_grid
 
     _, fscale, weights = data
     scaling = fscale[fscale["column"].isin(ANGLES)]
     test = _averages().rename(columns={"target": "movement"}).assign(target=1)
     grid = replace(_tiny_grid(), inputs=[2])  # no (2 layers, 6 inputs) model to trace
-    with caplog.at_level(logging.INFO, logger="synergy_elbow.study1_grid"):
+    with caplog.at_level(logging.INFO, logger="synergy_elbow.studies.study1.train"):
         out = train_subject_grid(
             _averages(),
             test,
@@ -216,7 +214,9 @@ def test_grid_logs_progress_and_keeps_traces_of_a_reduced_grid(data, tmp_path, c
             by_test=["movement"],
             model_path=lambda stem: tmp_path / f"{stem}.pt",
         )
-    lines = [r.getMessage() for r in caplog.records if r.name == "synergy_elbow.study1_grid"]
+    lines = [
+        r.getMessage() for r in caplog.records if r.name == "synergy_elbow.studies.study1.train"
+    ]
     assert [line.split(" ", 2)[1] for line in lines] == ["1/3", "2/3", "3/3"]
     assert all("elapsed" in line and "s left" in line for line in lines)
     assert lines[-1].endswith("about 0 s left")

@@ -5,22 +5,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from synergy_elbow import study2_stats as st
 from synergy_elbow.drl.rollout import TrackingError, check_tracking
 from synergy_elbow.kinematics import ArmSegments, fingertip
-from synergy_elbow.study2 import (
-    across_subject_mean,
-    evaluated_on,
-    fit_elbow_model,
-    model_names,
-    parse_model,
-    pick_repetition,
-    predict_elbow,
-    reach_errors,
-    score_predictions,
-    similarity,
-    training_data,
-)
+from synergy_elbow.studies.study2 import stats as st
+from synergy_elbow.studies.study2.data import across_subject_mean, pick_repetition, training_data
+from synergy_elbow.studies.study2.evaluate import reach_errors, score_predictions, similarity
+from synergy_elbow.studies.study2.names import evaluated_on, model_names, parse_model
+from synergy_elbow.studies.study2.train import fit_elbow_model, predict_elbow
 
 COLUMNS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
 ARM = ArmSegments(0.32, 0.25, 0.19, (0.0, 0.0, 0.2))

@@ -5,27 +5,26 @@ import pandas as pd
 import pytest
 
 from synergy_elbow.kinematics import ArmSegments
-from synergy_elbow.study3 import (
+from synergy_elbow.preprocess import averages_with_time
+from synergy_elbow.studies.study3.data import (
     across_subject_average,
-    averages_with_time,
     first_repetitions,
     fit_space,
-    fit_space_model,
-    predict_elbow,
     space_from_extra,
     space_from_tables,
     space_tables,
     split_train_test,
 )
-from synergy_elbow.study3_eval import export_checked
-from synergy_elbow.study3_reach import (
+from synergy_elbow.studies.study3.evaluate import export_checked
+from synergy_elbow.studies.study3.reach import (
     arm_of,
     closest_approach,
     fingertip_path,
     path_similarity,
     touches,
 )
-from synergy_elbow.study3_summary import table_4_1
+from synergy_elbow.studies.study3.stats import table_4_1
+from synergy_elbow.studies.study3.train import fit_space_model, predict_elbow
 from synergy_elbow.train import TrainConfig
 
 DOFS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]

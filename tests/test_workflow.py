@@ -10,8 +10,10 @@ import pytest
 import torch
 import yaml
 from realtime_helpers import replay_through
-from workflow_helpers import snakemake
+from workflow_helpers import ROOT, rule_scripts, snakemake
 
+from synergy_elbow.codedeps import import_closure
+from synergy_elbow.cohort.params import SESSIONS
 from synergy_elbow.config import validate_config
 
 pytestmark = pytest.mark.workflow
@@ -340,6 +342,67 @@ def test_changed_recording_reruns_only_its_subject(ran):
     finally:
         raw.write_text(original)
     assert planned(ran) == {}
+
+
+def rerun_for(workdir: Path, path: Path) -> set[str]:
+    """Rules a dry run would re-run because ``path`` (one of their inputs) changed."""
+    text = snakemake(workdir, "-n").stdout
+    jobs = re.findall(r"^rule (\w+):\n((?:    .*\n)+)", text, flags=re.M)
+    return {rule for rule, body in jobs if re.search(rf"reason:.*{re.escape(str(path))}", body)}
+
+
+def test_a_deep_module_change_reruns_exactly_the_rules_that_import_it(ran):
+    """realtime/protocol.py is three imports deep (script -> studies.study3.live ->
+    realtime.simulate -> realtime.protocol): a change re-runs every rule whose script
+    reaches it, directly or not, and no other."""
+    package = ROOT / "src" / "synergy_elbow"
+    module = package / "realtime" / "protocol.py"
+    importers = {
+        rule
+        for rule, script in rule_scripts().items()
+        if module.resolve() in import_closure(script, package)
+    }
+    assert {"live_study3", "closed_loop_study3"} <= importers
+    assert not {"train_study1", "preprocess_recording"} & importers
+    original = module.read_bytes()
+    module.write_bytes(original + b"\n# a changed line\n")
+    try:
+        assert rerun_for(ran, module) == importers
+    finally:
+        module.write_bytes(original)
+    assert planned(ran) == {}
+
+
+def test_a_new_p3_subject_reruns_only_its_jobs_and_the_aggregates(ran):
+    changed = validate_config(TINY)
+    changed["data"]["synthetic"]["subjects"]["P3"] += 1
+    (ran / "more.yaml").write_text(yaml.safe_dump(changed))
+    n = len(SESSIONS["P3"])
+    assert planned(ran, configfile=ran / "more.yaml") == {
+        # the new subject's own jobs
+        "generate_recording": n,
+        "preprocess_recording": n,
+        "average_movements": 1,
+        "fit_synergies": 1,
+        "train_pmodels_study3": 1,
+        "live_movements_study3": 1,
+        # aggregates over the P3 subjects
+        "cohort_sanity": 1,
+        "summarise_synergies": 1,
+        "generic_data_study3": 1,
+        "train_generic_study3": 2,
+        "live_generic_data_study3": 1,
+        "train_live_generic_study3": 2,
+        "train_member_study3": 2,
+        "evaluate_study3": 1,
+        "amputee_study3": 1,
+        "export_study3": 1,
+        "live_study3": 1,
+        "amputee_live_study3": 1,
+        "summarise_study3": 1,
+        "closed_loop_study3": 1,
+        "summarise_closed_loop_study3": 1,
+    }
 
 
 def test_cutoff_change_reruns_preprocessing_not_generation(ran):

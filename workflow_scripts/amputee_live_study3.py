@@ -1,8 +1,8 @@
 """Rule amputee_live_study3: the amputee's recordings through every export's live path."""
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_eval import load_subject
-from synergy_elbow.study3_live import amputee_live, live_rules, live_subject
+from synergy_elbow.studies.study3.evaluate import load_subject
+from synergy_elbow.studies.study3.live import amputee_live, live_rules, live_subject
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run
 

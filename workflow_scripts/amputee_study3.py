@@ -1,22 +1,19 @@
 """Rule amputee_study3: the generic models on an amputee without elbow data (SPEC §8)."""
 
-from synergy_elbow.figures_study3 import plot_amputee
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_eval import amputee_validation, load_subject
+from synergy_elbow.studies.study3.evaluate import amputee_validation, load_subject
+from synergy_elbow.studies.study3.figures import plot_amputee
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, subject = smk.params.cfg, smk.wildcards.subject
+    cfg, inp, subject = smk.params.cfg, smk.input, smk.wildcards.subject
     amputee = load_subject(subject, smk.input.movements, smk.input.meta, cfg=cfg)
-    names, n = cfg["subjects"], len(smk.input.healthy) // len(cfg["subjects"])
     healthy = [
-        load_subject(
-            name, smk.input.healthy[i * n : (i + 1) * n], smk.input.healthy_meta[i], cfg=cfg
-        )
-        for i, name in enumerate(names)
+        load_subject(s, list(inp[f"healthy_movements_{s}"]), inp[f"healthy_meta_{s}"], cfg=cfg)
+        for s in cfg["subjects"]
     ]
     result = amputee_validation(smk.input.models, amputee, healthy, radius_m=cfg["radius_m"])
     write_table(result["touch"], smk.output.touch, "study3_touch", config=cfg)

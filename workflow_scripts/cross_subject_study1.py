@@ -1,11 +1,10 @@
 """Rule cross_subject_study1: every (test subject, model subject) pair (SPEC §6)."""
 
 import logging
-from pathlib import Path
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study1 import methodologies
-from synergy_elbow.study1_grid import cross_subject, test_set
+from synergy_elbow.studies.study1.data import methodologies
+from synergy_elbow.studies.study1.evaluate import cross_subject, test_set
 from synergy_elbow.tables import read_table, write_table, write_text
 from synergy_elbow.tracking import log_run
 
@@ -13,24 +12,21 @@ from synergy_elbow.tracking import log_run
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg = smk.params.cfg
-    subjects = cfg["subjects"]
-    tests = []
-    for subject, fscale, weights, movements in zip(
-        subjects, smk.input.feature_scaling, smk.input.weights, smk.input.test, strict=True
-    ):
-        tests.append(
-            test_set(
-                subject,
-                read_table(movements, "movements"),
-                read_table(fscale, "scaling"),
-                read_table(weights, "synergy_weights"),
-                inputs=cfg["cross_subject"]["inputs"],
-                window=cfg["window"],
-                by=["movement"],
-            )
+    subjects, inp = cfg["subjects"], smk.input
+    tests = [
+        test_set(
+            s,
+            read_table(inp[f"test_{s}"], "movements"),
+            read_table(inp[f"feature_scaling_{s}"], "scaling"),
+            read_table(inp[f"weights_{s}"], "synergy_weights"),
+            inputs=cfg["cross_subject"]["inputs"],
+            window=cfg["window"],
+            by=["movement"],
         )
-    files = {s: [p for p in smk.input.models if Path(p).parent.parent.name == s] for s in subjects}
-    logging.info("%d test subjects x %d model files", len(tests), len(smk.input.models))
+        for s in subjects
+    ]
+    files = {s: list(inp[f"models_{s}"]) for s in subjects}
+    logging.info("%d test subjects x %d model files", len(tests), sum(map(len, files.values())))
     table = cross_subject(
         tests,
         files,
@@ -42,7 +38,7 @@ def main(smk) -> None:
         smk.output.table,
         "study1_cross",
         config=cfg,
-        inputs=[*smk.input.models, *smk.input.test],
+        inputs=[p for s in subjects for p in (*files[s], inp[f"test_{s}"])],
     )
     write_text(table.to_csv(index=False), smk.output.csv)
     rmse = table[(table["metric"] == "rmse_deg") & (table["dof"] == "mean")]

@@ -1,13 +1,13 @@
 """Rule evaluate_study3: every model on every able-bodied subject, fingertip tracking (SPEC §8)."""
 
-from synergy_elbow.figures_study3 import (
+from synergy_elbow.logs import configure_logging
+from synergy_elbow.studies.study3.evaluate import evaluate_all, load_subject
+from synergy_elbow.studies.study3.figures import (
     plot_accuracy,
     plot_fingertip,
     plot_pmodel_boxes,
     plot_traces,
 )
-from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_eval import evaluate_all, load_subject
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run
 
@@ -21,14 +21,12 @@ SCHEMAS = {
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, names = smk.params.cfg, smk.params.cfg["subjects"]
-    n = len(smk.input.movements) // len(names)
+    cfg, inp = smk.params.cfg, smk.input
     subjects = [
-        load_subject(name, smk.input.movements[i * n : (i + 1) * n], smk.input.meta[i], cfg=cfg)
-        for i, name in enumerate(names)
+        load_subject(s, list(inp[f"movements_{s}"]), inp[f"meta_{s}"], cfg=cfg)
+        for s in cfg["subjects"]
     ]
-    per = len(cfg["inputs"])
-    models = {name: smk.input.pmodels[i * per : (i + 1) * per] for i, name in enumerate(names)}
+    models = {s: list(inp[f"pmodels_{s}"]) for s in cfg["subjects"]}
     tables = evaluate_all({**models, "*": smk.input.generic}, subjects, radius_m=cfg["radius_m"])
     for key, schema in SCHEMAS.items():
         write_table(tables[key], getattr(smk.output, key), schema, config=cfg)

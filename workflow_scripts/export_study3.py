@@ -3,8 +3,8 @@
 import pandas as pd
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_eval import export_checked
-from synergy_elbow.study3_live import live_meta, live_rules
+from synergy_elbow.studies.study3.evaluate import export_checked
+from synergy_elbow.studies.study3.live import live_meta, live_rules
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run
 

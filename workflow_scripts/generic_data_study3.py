@@ -2,7 +2,8 @@
 
 from synergy_elbow.figures import plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3 import GENERIC, generic_data, space_tables, split
+from synergy_elbow.studies.study3.data import generic_data, space_tables, split
+from synergy_elbow.studies.study3.names import GENERIC
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run
 

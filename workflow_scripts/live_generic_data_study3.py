@@ -1,7 +1,7 @@
 """Rule live_generic_data_study3: the G / G-AVG data with the live path's filtered inputs."""
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3 import generic_data, split
+from synergy_elbow.studies.study3.data import generic_data, split
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run
 

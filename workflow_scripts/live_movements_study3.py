@@ -1,7 +1,7 @@
 """Rule live_movements_study3: a recording's movements with the inputs the live path sees."""
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_live import live_movements, live_rules, read_recording
+from synergy_elbow.studies.study3.live import live_movements, live_rules, read_recording
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run
 

@@ -1,7 +1,7 @@
 """Rule live_study3: every exported model through the live path, three cases (issue 11)."""
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_live import live_evaluation, live_rules, live_subject
+from synergy_elbow.studies.study3.live import live_evaluation, live_rules, live_subject
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run
 

@@ -2,9 +2,9 @@
 
 import logging
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.io import load_recording, read_events, read_meta
 from synergy_elbow.io.folder import load_options
-from synergy_elbow.kinematics import ELBOW
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.tables import write_table
@@ -14,7 +14,7 @@ from synergy_elbow.tracking import log_run
 
 def _targets(movements, meta, segments, max_distance_m):
     """Without cues: targets from the fingertip's reach end, when the metadata places them."""
-    if "targets" not in meta or not all(c in movements.columns for c in ("el_x", "el_y")):
+    if "targets" not in meta or not all(c in movements.columns for c in ELBOW):
         logging.info("no cue events and no target positions: targets left NA")
         return movements
     meta = {**meta, "segments": meta.get("segments", segments)}

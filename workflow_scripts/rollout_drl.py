@@ -5,9 +5,9 @@ import logging
 from stable_baselines3 import SAC
 
 from synergy_elbow.drl.rollout import TrackingError, check_tracking, run_rollout
-from synergy_elbow.figures_study2 import plot_reach_paths
 from synergy_elbow.io import write_recording
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.studies.study2.figures import plot_reach_paths
 from synergy_elbow.tables import to_markdown, write_table, write_text
 from synergy_elbow.tracking import log_run
 

@@ -1,10 +1,9 @@
 """Rule statistics_study1: Tables 2.3-2.11, box plots, traces and the summary (SPEC §6)."""
 
-from pathlib import Path
-
-from synergy_elbow.figures_study1 import plot_cross_subject, plot_traces
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study1_stats import (
+from synergy_elbow.studies.study1.figures import plot_cross_subject, plot_traces
+from synergy_elbow.studies.study1.names import table_schemas
+from synergy_elbow.studies.study1.stats import (
     comparisons,
     correlation_table,
     numbered_tables,
@@ -31,10 +30,10 @@ def main(smk) -> None:
         alpha=cfg["alpha"],
     )
     tables = numbered_tables(corr, sets, inputs=inputs, cross_inputs=cfg["cross_subject"]["inputs"])
-    out_dir = Path(smk.output.markdown).parent
+    schemas = table_schemas(cfg["cross_subject"]["inputs"])
     for name, table in tables.items():
-        write_table(table, out_dir / f"{name}.parquet", "stats_table", config=cfg)
-        write_text(table.to_csv(index=False), out_dir / f"{name}.csv")
+        write_table(table, smk.output[f"table_{name}"], schemas[name], config=cfg)
+        write_text(table.to_csv(index=False), smk.output[f"csv_{name}"])
     write_text(tables_markdown(corr, sets), smk.output.markdown)
     write_text(
         summary_markdown(sets, synthetic=cfg["synthetic"], n_subjects=metrics["subject"].nunique()),

@@ -1,14 +1,14 @@
 """Rule statistics_study2: tables 3.x, figures 3.6-3.10 and the summary (SPEC §7)."""
 
 import math
-from pathlib import Path
 
-from synergy_elbow import figures_study2 as fig
-from synergy_elbow import study2_stats as st
 from synergy_elbow.io import read_meta
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study2 import similarity
-from synergy_elbow.study2_grid import parse_model
+from synergy_elbow.studies.study2 import figures as fig
+from synergy_elbow.studies.study2 import stats as st
+from synergy_elbow.studies.study2.data import training_averages
+from synergy_elbow.studies.study2.evaluate import similarity
+from synergy_elbow.studies.study2.names import TABLE_SCHEMAS, parse_model
 from synergy_elbow.tables import read_table, read_tables, to_markdown, write_table, write_text
 from synergy_elbow.tracking import log_run
 
@@ -24,7 +24,7 @@ def main(smk) -> None:
     metrics = read_tables(inp.metrics, "study2_metrics")
     reach = read_tables(inp.reach, "study2_reach")
     averages = read_tables(inp.averages, "averages")
-    train = averages[(averages["session"] == cfg["train_session"]) | (averages["subject"] == "DRL")]
+    train = training_averages(averages, session=cfg["train_session"])
     sim = similarity(train, reference=cfg["subjects"], columns=cfg["columns"])
     tracking = read_table(inp.tracking, "study2_tracking")
     results = st.comparisons(metrics, alpha=cfg["alpha"])
@@ -37,9 +37,10 @@ def main(smk) -> None:
         "similarity": sim.assign(table="similarity"),
     }
     for name, table in tables.items():
-        path = Path(out.markdown).parent / f"{name}.parquet"
-        write_table(table.assign(table=name), path, "stats_table", config=cfg, inputs=inp.metrics)
-        write_text(table.to_csv(index=False), path.with_suffix(".csv"))
+        path = out[f"table_{name}"]
+        schema = TABLE_SCHEMAS[name]
+        write_table(table.assign(table=name), path, schema, config=cfg, inputs=inp.metrics)
+        write_text(table.to_csv(index=False), out[f"csv_{name}"])
     md = [f"## {name}\n\n{to_markdown(t)}\n" for name, t in tables.items() if name != "similarity"]
     write_text("# Study 2 tables\n\n" + "\n".join(md), out.markdown)
     write_text(

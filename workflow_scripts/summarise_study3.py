@@ -1,11 +1,10 @@
 """Rule summarise_study3: Table 4.1, training cost, touches, the summary (SPEC §8)."""
 
-from pathlib import Path
-
 import pandas as pd
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3_summary import (
+from synergy_elbow.studies.study3.names import TABLE_SCHEMAS
+from synergy_elbow.studies.study3.stats import (
     live_amputee_table,
     live_markdown,
     similarity_table,
@@ -43,11 +42,10 @@ def main(smk) -> None:
         if not live_touch.empty
         else pd.DataFrame(columns=["subject", "model"]),
     }
-    out_dir = Path(smk.output.markdown).parent
     for name, table in tables.items():
         table = table.assign(table=name)
-        write_table(table, out_dir / f"{name}.parquet", "stats_table", config=cfg)
-        write_text(table.to_csv(index=False), out_dir / f"{name}.csv")
+        write_table(table, smk.output[f"table_{name}"], TABLE_SCHEMAS[name], config=cfg)
+        write_text(table.to_csv(index=False), smk.output[f"csv_{name}"])
     write_text(tables_markdown(tables), smk.output.markdown)
     summary = summary_markdown(
         tables, synthetic=cfg["synthetic"], radius_m=cfg["radius_m"], amputees=cfg["amputees"]

@@ -1,7 +1,9 @@
 """Rule train_member_study3: one more member of the ensemble export, its own seed."""
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3 import GENERIC, space_from_tables, train_input_sets
+from synergy_elbow.studies.study3.data import space_from_tables
+from synergy_elbow.studies.study3.names import GENERIC
+from synergy_elbow.studies.study3.train import train_input_sets
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run
 

@@ -1,13 +1,8 @@
 """Rule train_pmodels_study3: one subject's P-Models, 3DOF and 6DOF (SPEC §8)."""
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study3 import (
-    space_tables,
-    split,
-    subject_space,
-    train_input_sets,
-    training_children,
-)
+from synergy_elbow.studies.study3.data import space_tables, split, subject_space
+from synergy_elbow.studies.study3.train import train_input_sets, training_children
 from synergy_elbow.tables import read_tables, write_table
 from synergy_elbow.tracking import log_run
 

@@ -5,8 +5,8 @@ import os
 from pathlib import Path
 
 from synergy_elbow.drl.sac import train_sac
-from synergy_elbow.figures_study2 import plot_learning_curve
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.studies.study2.figures import plot_learning_curve
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run
 

@@ -2,10 +2,11 @@
 
 from pathlib import Path
 
-from synergy_elbow.figures_study1 import plot_rmse_bars
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.study1 import methodologies
-from synergy_elbow.study1_grid import GridSpec, model_name, train_subject_grid
+from synergy_elbow.studies.study1.data import methodologies
+from synergy_elbow.studies.study1.figures import plot_rmse_bars
+from synergy_elbow.studies.study1.names import model_name
+from synergy_elbow.studies.study1.train import GridSpec, train_subject_grid
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import ChildRun, log_run
 from synergy_elbow.train import TrainConfig

@@ -167,7 +167,9 @@ class TrainingConfig(_Strict):
         40, ge=0, description="no early stop before this epoch (rides out early bumps)"
     )
     min_delta: float = Field(1e-5, ge=0, description="smallest validation-loss gain that counts")
-    val_fraction: float = Field(0.2, gt=0, lt=1, description="blocks held out for validation")
+    val_fraction: float = Field(
+        0.2, ge=0, lt=1, description="blocks held out for validation (0 = none: all epochs run)"
+    )
     val_block: int = Field(50, ge=2, description="samples per block of the blocked split")
     threads: int = Field(1, ge=1, description="torch threads per job (one job per core)")
 

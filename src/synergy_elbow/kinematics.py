@@ -30,11 +30,6 @@ from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
 
-SHOULDER = ("sh_x", "sh_y", "sh_z")
-ELBOW = ("el_x", "el_y")
-HEAD = ("hd_x", "hd_y", "hd_z")
-ARM_ANGLES = SHOULDER + ELBOW
-
 
 @dataclass(frozen=True)
 class ArmSegments:

@@ -11,7 +11,7 @@ times in seconds.
 """
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TypeVar
 
 import numpy as np
@@ -19,13 +19,12 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy import signal
 
-from synergy_elbow.kinematics import ARM_ANGLES, HEAD
+from synergy_elbow.angles import ANGLE_COLUMNS, ARM_ANGLES
 
 FloatArray = NDArray[np.float64]
 Bout = tuple[int, int]
 SignalT = TypeVar("SignalT", np.ndarray, pd.DataFrame)
 
-ANGLE_COLUMNS: tuple[str, ...] = ARM_ANGLES + HEAD
 """The SPEC §2 angle columns, in their canonical order."""
 
 TIME = "time_s"
@@ -500,3 +499,51 @@ def invert_scaling(values: SignalT, scaling: pd.DataFrame, /, *, columns: Sequen
             f"invert_scaling: array has {array.shape[-1]} columns, columns names {len(columns)}"
         )
     return array * half + center
+
+
+def averages_with_time(movements: pd.DataFrame, /, *, n_samples: int) -> pd.DataFrame:
+    """Per-target averages (:func:`average_movements`) with ``time_s`` = phase x the
+    target's mean movement duration (gives the averages a time axis)."""
+    cols = ["movement", "target", "repetition", "sample", "time_s", *angle_columns(movements)]
+    averages = average_movements(movements[cols], n_samples=n_samples)
+    duration = movements.groupby("movement").agg(target=("target", "first"), d=("time_s", "max"))
+    mean = duration.groupby("target")["d"].mean()
+    averages["target"] = averages["target"].astype("int64")
+    averages["time_s"] = averages["phase"] * mean.loc[averages["target"]].to_numpy()
+    return averages
+
+
+def subject_averages(
+    movements: Mapping[str, pd.DataFrame],
+    /,
+    *,
+    protocol: str,
+    subject: str,
+    train_session: str,
+    n_samples: int,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One subject's per-session averages and the [-1, 1] scaling of its training session's
+    averages (rule ``average_movements``); ``movements`` maps each source file to its table."""
+    frames = []
+    for path, table in movements.items():
+        if table["target"].isna().any():
+            raise PreprocessError(
+                f"{path}: movements without a target label cannot be averaged "
+                "per target (give cue events or target positions)"
+            )
+        averages = averages_with_time(table, n_samples=n_samples)
+        averages.insert(0, "session", table["session"].iloc[0])
+        frames.append(averages)
+    averages = pd.concat(frames, ignore_index=True)
+    averages.insert(0, "subject", subject)
+    averages.insert(0, "protocol", protocol)
+    train = averages[averages["session"] == train_session]
+    if train.empty:
+        raise PreprocessError(
+            f"{protocol}/{subject}: no training session {train_session!r}"
+            f" among {sorted(averages['session'].unique())}"
+        )
+    scaling = fit_scaling(train, columns=[c for c in ANGLE_COLUMNS if c in averages.columns])
+    scaling.insert(0, "subject", subject)
+    scaling.insert(0, "protocol", protocol)
+    return averages, scaling

@@ -14,7 +14,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from scipy.signal import butter, sosfiltfilt
 
-from synergy_elbow.kinematics import ARM_ANGLES, ArmSegments, FloatArray, fingertip
+from synergy_elbow.angles import ARM_ANGLES
+from synergy_elbow.kinematics import ArmSegments, FloatArray, fingertip
 
 METRICS = ("duration_s", "peak_speed_m_s", "peak_mean_ratio", "path_ratio", "max_deviation_ratio")
 

@@ -19,7 +19,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-ANGLE_COLUMNS = ("sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z")
+from synergy_elbow.angles import ANGLE_COLUMNS
+
 METADATA_KEY = b"synergy_elbow"
 
 # Column kinds: "float", "int", "Int64" (nullable integer), "str", "bool".
@@ -51,6 +52,7 @@ class Schema:
 
 _KEYS = {"protocol": "str", "subject": "str"}
 _S3_KEYS = {"model": "str", "inputs": "str", "model_subject": "str"}
+_TABLE = {"table": "str"}
 
 SCHEMAS: dict[str, Schema] = {
     s.name: s
@@ -501,6 +503,147 @@ SCHEMAS: dict[str, Schema] = {
             {"condition": "str"},
             extra_ok=True,
             description="closed-loop success, movement time, compensation per condition",
+        ),
+        # the final study tables (results/study<N>/tables/*.parquet)
+        Schema(
+            "correlation_table",
+            1,
+            {"subject": "str", "methodology": "str", "dof": "str", "r": "float", "band": "str"}
+            | _TABLE,
+            description="Table 2.3: Pearson r per subject, methodology and DOF, with its band",
+        ),
+        Schema(
+            "descriptives_table",
+            1,
+            {"group": "str", "count": "int", "sum": "float", "mean": "float", "variance": "float"}
+            | _TABLE,
+            description="ANOVA descriptives per group (the source's SUMMARY block)",
+        ),
+        Schema(
+            "anova_table",
+            1,
+            {
+                "source": "str",
+                "ss": "float",
+                "df": "int",
+                "ms": "float",
+                "f": "float",
+                "p": "float",
+                "f_critical": "float",
+            }
+            | _TABLE,
+            description="one-way ANOVA (rows between, within, total)",
+        ),
+        Schema(
+            "tukey_table",
+            1,
+            {
+                "group_1": "str",
+                "group_2": "str",
+                "mean_diff": "float",
+                "q": "float",
+                "p_adj": "float",
+                "reject": "bool",
+                "anova_significant": "bool",
+            }
+            | _TABLE,
+            description="Tukey HSD pairwise comparisons",
+        ),
+        Schema(
+            "study2_scenario_a_table",
+            1,
+            {"test_subject": "str", "kind": "str", "rmse_deg_mean": "float"} | _TABLE,
+            extra_ok=True,  # r_<dof>, rmse_deg_<dof> per elbow DOF
+            description="scenario A: DRL vs Human-Avg per test subject",
+        ),
+        Schema(
+            "study2_reach_table",
+            1,
+            {
+                "kind": "str",
+                "target": "int",
+                "reach_error_cm": "float",
+                "sd_cm": "float",
+                "movements": "int",
+            }
+            | _TABLE,
+            description="reach error per model kind and target (Fig 3.8)",
+        ),
+        Schema(
+            "study2_table_3_1",
+            1,
+            {
+                "model_subject": "str",
+                "sparse_rmse_deg": "float",
+                "hybrid_rmse_deg": "float",
+                "improvement_pct": "float",
+            }
+            | _TABLE,
+            description="Table 3.1: Sparse vs Hybrid per subject",
+        ),
+        Schema(
+            "study2_anova_table",
+            1,
+            _TABLE,
+            extra_ok=True,  # the descriptives, ANOVA and Tukey blocks of both scenarios
+            description="ANOVA and Tukey of scenarios A and B, stacked",
+        ),
+        Schema(
+            "study2_similarity_table",
+            1,
+            {"subject": "str", "target": "int", "dof": "str", "r": "float"} | _TABLE,
+            description="leave-one-out similarity of the averaged movements (Fig 3.6)",
+        ),
+        Schema(
+            "study3_table_4_1",
+            1,
+            {"subject": "str", "improvement_pct": "float"} | _TABLE,
+            extra_ok=True,  # rmse_<inputs>_deg per input set
+            description="Table 4.1: P-Model RMSE per input set and the improvement",
+        ),
+        Schema(
+            "study3_training_table",
+            1,
+            {"model": "str", "label": "str", "inputs": "str", "rmse_deg": "float", "r": "float"}
+            | _TABLE,
+            extra_ok=True,  # sizes and cost: n_movements, n_windows, epochs, train_s, ...
+            description="training data, cost and accuracy per model kind and input set",
+        ),
+        Schema(
+            "study3_touch_table",
+            1,
+            {
+                "subject": "str",
+                "model": "str",
+                "inputs": "str",
+                "movements": "int",
+                "touched": "int",
+                "closest_mean_m": "float",
+                "closest_max_m": "float",
+            }
+            | _TABLE,
+            description="targets touched within the radius per subject and model",
+        ),
+        Schema(
+            "study3_similarity_table",
+            1,
+            {"subject": "str", "model": "str", "inputs": "str"} | _TABLE,
+            extra_ok=True,  # r_<axis> per fingertip axis
+            description="fingertip path similarity to the healthy average",
+        ),
+        Schema(
+            "study3_live_cases_table",
+            1,
+            {"model": "str", "case": "str", "rmse_deg": "float", "touched": "int"} | _TABLE,
+            extra_ok=True,
+            description="the live path's three cases per export",
+        ),
+        Schema(
+            "study3_live_amputee_table",
+            1,
+            {"subject": "str", "model": "str"} | _TABLE,
+            extra_ok=True,  # touched and closest distance live and offline, path r
+            description="the amputee through the live path beside the offline numbers",
         ),
         Schema(
             "stats_table",

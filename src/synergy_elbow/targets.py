@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from synergy_elbow.kinematics import ARM_ANGLES, ArmSegments, FloatArray, fingertip
+from synergy_elbow.angles import ARM_ANGLES
+from synergy_elbow.kinematics import ArmSegments, FloatArray, fingertip
 
 
 class TargetError(ValueError):

@@ -20,9 +20,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+from pydantic import ValidationError
 from torch import nn
 
+from synergy_elbow.angles import ELBOW
+from synergy_elbow.config import TrainingConfig
 from synergy_elbow.models import ModelSpec, build_model
 
 Progress = Callable[[int, float, float], None]
@@ -30,54 +33,50 @@ Progress = Callable[[int, float, float], None]
 
 _LOG = logging.getLogger(__name__)
 
+_DEFAULTS = {k: f.default for k, f in TrainingConfig.model_fields.items()}
 WINDOW = 10
 """SPEC §6: the 10 previous time steps (the current one included) predict the current one."""
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """How to train one model."""
+    """How to train one model: the fields of the config's ``TrainingConfig`` (its defaults
+    and bounds, checked here by that model: one definition), plus the per-model ``seed``
+    and the ``progress_every`` interval."""
 
-    epochs: int = 200
+    epochs: int = _DEFAULTS["epochs"]
     """Maximum number of epochs (passes over the training windows)."""
-    batch_size: int = 128
+    batch_size: int = _DEFAULTS["batch_size"]
     """Windows per optimiser step; 0 means the full training set in one step."""
-    learning_rate: float = 3e-3
+    learning_rate: float = _DEFAULTS["learning_rate"]
     """Adam step size."""
-    patience: int = 10
+    patience: int = _DEFAULTS["patience"]
     """Stop after this many epochs without a validation-loss improvement of ``min_delta``."""
-    min_epochs: int = 40
+    min_epochs: int = _DEFAULTS["min_epochs"]
     """No early stop before this epoch: the validation loss of some targets has a bump in the
     first 5-30 epochs before it falls for good (docs/training.md)."""
-    min_delta: float = 1e-5
+    min_delta: float = _DEFAULTS["min_delta"]
     """Smallest decrease of the validation loss (MSE, scaled units²) that counts."""
-    val_fraction: float = 0.2
+    val_fraction: float = _DEFAULTS["val_fraction"]
     """Share of the blocks held out for validation; 0 trains all ``epochs`` without one."""
-    val_block: int = 50
+    val_block: int = _DEFAULTS["val_block"]
     """Samples per block of the blocked validation split (per sequence)."""
     seed: int = 0
     """Seeds dropout, shuffling and the validation split (and, via ``fit_model``, the init)."""
-    threads: int = 1
+    threads: int = _DEFAULTS["threads"]
     """``torch.set_num_threads`` while training: one thread per job, one job per core."""
     progress_every: int = 25
     """Epochs between calls of the ``progress`` callback."""
 
     def __post_init__(self) -> None:
-        checks = {
-            "epochs": self.epochs >= 1,
-            "batch_size": self.batch_size >= 0,
-            "learning_rate": self.learning_rate > 0,
-            "patience": self.patience >= 1,
-            "min_epochs": self.min_epochs >= 0,
-            "min_delta": self.min_delta >= 0,
-            "val_fraction": 0 <= self.val_fraction < 1,
-            "val_block": self.val_block >= 1,
-            "threads": self.threads >= 1,
-            "progress_every": self.progress_every >= 1,
-        }
-        bad = [k for k, ok in checks.items() if not ok]
-        if bad:
-            raise ValueError(f"TrainConfig: invalid {bad}")
+        fields = {k: getattr(self, k) for k in TrainingConfig.model_fields}
+        try:
+            TrainingConfig.model_validate(fields)
+        except ValidationError as err:
+            bad = sorted({str(e["loc"][0]) for e in err.errors()})
+            raise ValueError(f"TrainConfig: invalid {bad}") from err
+        if self.progress_every < 1:
+            raise ValueError("TrainConfig: invalid ['progress_every']")
 
 
 DEFAULT_LSTM: dict[str, Any] = dict(hidden_size=32, dropout=0.1)
@@ -399,3 +398,34 @@ def load_model(path: str | os.PathLike) -> tuple[nn.Module, ModelSpec, dict]:
     model.load_state_dict(payload["state_dict"])
     model.eval()
     return model, spec, payload["extra"]
+
+
+def realtime_extra(
+    columns: Sequence[str],
+    feature_scaling: pd.DataFrame,
+    *,
+    synergy_dofs: Sequence[str] | None = None,
+    synergy_W: ArrayLike | None = None,
+    synergy_mean: ArrayLike | None = None,
+    outputs: Sequence[str] = ELBOW,
+    window: int = WINDOW,
+) -> dict[str, Any]:
+    """The ``extra`` keys ``export_torchscript`` needs (plain lists, ``torch.save``-safe)."""
+    extra: dict[str, Any] = {
+        "columns": list(columns),
+        "feature_scaling": {
+            k: list(feature_scaling[k]) for k in ("column", "center_deg", "half_range_deg")
+        },
+        "window": int(window),
+    }
+    if synergy_W is None:
+        extra["outputs"] = list(outputs)
+    else:
+        W = np.asarray(synergy_W, float)
+        mean = np.zeros(W.shape[0]) if synergy_mean is None else np.asarray(synergy_mean, float)
+        extra["synergies"] = {
+            "dofs": list(synergy_dofs or []),
+            "W": W.tolist(),
+            "mean": mean.tolist(),
+        }
+    return extra

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.closed_loop.user import (
     SHOULDER_JOINTS,
     ControlConfig,
@@ -111,9 +112,7 @@ class LivePredictor:
         predictor = Predictor(
             module, n_inputs=len(self.columns), window=int(meta["window"]), members=members
         )
-        self.handler = FrameHandler(
-            predictor, cfg, outputs=tuple(meta.get("outputs", ("el_x", "el_y")))
-        )
+        self.handler = FrameHandler(predictor, cfg, outputs=tuple(meta.get("outputs", ELBOW)))
         self.rng, self.noise = rng, noise_deg
         self.seq = 0
 
@@ -280,9 +279,7 @@ def measures(
     all_tip = reach[["x_m", "y_m", "z_m"]].to_numpy(float)
     closest = float(np.linalg.norm(all_tip - goal, axis=1).min())
     window = reach[reach["t_s"] >= reach["t_s"].max() - task.settle_window_s]
-    swings = max(
-        reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ("el_x", "el_y")
-    )
+    swings = max(reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ELBOW)
     sh = upto[list(SHOULDER_JOINTS)].to_numpy(float)
     return {
         "touched": touched_s is not None,

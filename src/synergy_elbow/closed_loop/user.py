@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from synergy_elbow.angles import SHOULDER
 from synergy_elbow.cohort.geometry import layout_p3, p3_rest_angles
 from synergy_elbow.cohort.head import head_posture
 from synergy_elbow.cohort.params import CohortConfig
@@ -25,7 +26,7 @@ from synergy_elbow.cohort.traits import SubjectTraits, draw_traits
 from synergy_elbow.drl.arm import JOINTS, ArmConfig, build_mjcf
 
 FloatArray = NDArray[np.float64]
-SHOULDER_JOINTS = ("sh_x", "sh_y", "sh_z")
+SHOULDER_JOINTS = SHOULDER
 
 
 @dataclass(frozen=True)

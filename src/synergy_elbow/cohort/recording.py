@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ARM_ANGLES, ELBOW, HEAD
 from synergy_elbow.cohort.geometry import LAYOUTS, p3_rest_angles, required_lean, to_thorax
 from synergy_elbow.cohort.head import head_timeline
 from synergy_elbow.cohort.ik import solve_arm, swivel_of
@@ -13,7 +14,7 @@ from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
 from synergy_elbow.cohort.schedule import Plan, make_plan
 from synergy_elbow.cohort.traits import SubjectTraits, draw_traits, recording_rng
 from synergy_elbow.cohort.trajectory import Excursion, hand_timeline, movement_index, path_bend
-from synergy_elbow.kinematics import ARM_ANGLES, ELBOW, HEAD, FloatArray, arm_points
+from synergy_elbow.kinematics import FloatArray, arm_points
 
 GENERATOR_VERSION = "1"
 

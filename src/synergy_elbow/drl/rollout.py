@@ -14,10 +14,10 @@ from typing import Any, Protocol
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.drl.arm import JOINTS
 from synergy_elbow.drl.env import ReachArmEnv
 from synergy_elbow.drl.task import cyclic_order
-from synergy_elbow.kinematics import ARM_ANGLES
 
 WRIST = ("wr_dev", "wr_flex")
 TRACKING_COLUMNS = ("target", "movements", "mean_error_m", "max_error_m", "hold_error_m")

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ANGLE_COLUMNS, ELBOW, HEAD, SHOULDER
 from synergy_elbow.io.angles import (
     BVH_TO_THORAX,
     chain,
@@ -42,8 +43,6 @@ from synergy_elbow.io.plain import (
 )
 from synergy_elbow.io.resample import METHODS, output_times, resample_angles, resample_rotations
 from synergy_elbow.io.skeleton import JointNames
-from synergy_elbow.kinematics import ELBOW, HEAD, SHOULDER
-from synergy_elbow.tables import ANGLE_COLUMNS
 
 __all__ = [
     "EVENT_COLUMNS",

@@ -27,11 +27,9 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from synergy_elbow.angles import ELBOW, HEAD, SHOULDER
 from synergy_elbow.io.skeleton import JointNames
 from synergy_elbow.kinematics import (
-    ELBOW,
-    HEAD,
-    SHOULDER,
     FloatArray,
     elbow_angles,
     head_angles,

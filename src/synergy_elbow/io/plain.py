@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from synergy_elbow.tables import ANGLE_COLUMNS, atomic_path, write_text
+from synergy_elbow.angles import ANGLE_COLUMNS
+from synergy_elbow.tables import atomic_path, write_text
 
 EVENT_COLUMNS = ("cue_on_s", "cue_off_s", "target", "repetition")
 

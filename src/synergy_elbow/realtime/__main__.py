@@ -6,6 +6,7 @@ import logging
 import sys
 from pathlib import Path
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.io.skeleton import JointNames
 
 Address = tuple[str, int]
@@ -56,7 +57,7 @@ def _serve(args: argparse.Namespace) -> None:
 def _live_overrides(args: argparse.Namespace) -> dict:
     """The live rules given on the command line (the model's stored ones otherwise)."""
     rom = {}
-    for name in ("el_x", "el_y"):
+    for name in ELBOW:
         value = getattr(args, f"rom_{name}")
         if value is not None:
             rom[name] = value

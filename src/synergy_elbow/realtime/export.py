@@ -19,7 +19,8 @@ The model file written by ``train.save_model`` must carry in its ``extra``: ``co
 ``half_range_deg`` for every input and output DOF), optionally ``window`` (default 10),
 and either ``synergies`` (``dofs``, ``W`` dofs x k, ``mean`` dofs; scaled units) when the
 network predicts activations or ``outputs`` (default ``["el_x", "el_y"]``) when it predicts
-scaled angles. :func:`realtime_extra` builds that dict.
+scaled angles. ``synergy_elbow.train.realtime_extra`` (the model-file format lives with the
+trainer) builds that dict.
 """
 
 import json
@@ -37,7 +38,7 @@ import torch
 from numpy.typing import ArrayLike
 from torch import nn
 
-from synergy_elbow.kinematics import ELBOW
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.models import ModelSpec
 from synergy_elbow.train import WINDOW, load_model, save_model
 
@@ -134,37 +135,6 @@ def build_realtime_module(
         torch.tensor(np.asarray(out.offset, float), dtype=torch.float64),
     )
     return module.eval()
-
-
-def realtime_extra(
-    columns: Sequence[str],
-    feature_scaling: pd.DataFrame,
-    *,
-    synergy_dofs: Sequence[str] | None = None,
-    synergy_W: ArrayLike | None = None,
-    synergy_mean: ArrayLike | None = None,
-    outputs: Sequence[str] = ELBOW,
-    window: int = WINDOW,
-) -> dict[str, Any]:
-    """The ``extra`` keys ``export_torchscript`` needs (plain lists, ``torch.save``-safe)."""
-    extra: dict[str, Any] = {
-        "columns": list(columns),
-        "feature_scaling": {
-            k: list(feature_scaling[k]) for k in ("column", "center_deg", "half_range_deg")
-        },
-        "window": int(window),
-    }
-    if synergy_W is None:
-        extra["outputs"] = list(outputs)
-    else:
-        W = np.asarray(synergy_W, float)
-        mean = np.zeros(W.shape[0]) if synergy_mean is None else np.asarray(synergy_mean, float)
-        extra["synergies"] = {
-            "dofs": list(synergy_dofs or []),
-            "W": W.tolist(),
-            "mean": mean.tolist(),
-        }
-    return extra
 
 
 def _output_map_of(extra: Mapping[str, Any], scaling: pd.DataFrame) -> OutputMap:

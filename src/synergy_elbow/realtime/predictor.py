@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.realtime.live import CausalLowpass, LiveConfig
 from synergy_elbow.realtime.protocol import Frame, FrameError
 
@@ -121,7 +122,7 @@ class FrameHandler:
         predictor: Predictor,
         cfg: LiveConfig | None = None,
         *,
-        outputs: tuple[str, ...] = ("el_x", "el_y"),
+        outputs: tuple[str, ...] = ELBOW,
     ) -> None:
         self.predictor = predictor
         self.cfg = cfg or LiveConfig()

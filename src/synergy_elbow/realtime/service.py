@@ -27,6 +27,7 @@ from typing import IO, Literal
 import numpy as np
 import torch
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.io.skeleton import JointNames
 from synergy_elbow.realtime.axis_stream import AxisBvhStream
 from synergy_elbow.realtime.export import load_realtime
@@ -232,7 +233,7 @@ class Service:
             members=int(self.meta.get("members", 1)),
         )
         self.handler = FrameHandler(
-            self.predictor, self.live, outputs=tuple(self.meta.get("outputs", ("el_x", "el_y")))
+            self.predictor, self.live, outputs=tuple(self.meta.get("outputs", ELBOW))
         )
         self.axis = None
         if cfg.input_format == "axis":

@@ -18,6 +18,7 @@ import pandas as pd
 import torch
 from numpy.typing import NDArray
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.realtime.live import LiveConfig
 from synergy_elbow.realtime.predictor import (
     Decision,
@@ -163,7 +164,7 @@ def stream_recording(
     others are NaN); the frame rules still see every frame."""
     columns = list(meta["columns"])
     window, members = int(meta["window"]), int(meta.get("members", 1))
-    outputs = tuple(meta.get("outputs", ("el_x", "el_y")))
+    outputs = tuple(meta.get("outputs", ELBOW))
     packets = datagrams(frames, rate_hz=rate_hz)
     recorder = _Recorder(len(columns), window)
     first = _decide_all(FrameHandler(recorder, cfg, outputs=outputs), packets, len(columns))

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
-from synergy_elbow.study3 import MODEL_LABELS
+from synergy_elbow.studies.study3.names import MODEL_LABELS
 
 COLORS = {"3dof": "tab:blue", "6dof": "tab:orange"}
 
@@ -26,7 +27,7 @@ def plot_traces(
     part = part[part["movement"].isin(movements)].sort_values(["movement", "sample"])
     fig = new_figure(8.0, 4.8)
     axes = fig.subplots(2, 1, sharex=True)
-    for ax, dof in zip(axes, ("el_x", "el_y"), strict=True):
+    for ax, dof in zip(axes, ELBOW, strict=True):
         first = part[part["inputs"] == part["inputs"].iloc[0]]
         ax.plot(
             np.arange(len(first)), first[f"actual_{dof}"], color="0.5", lw=2.5, label="measured"

@@ -4,8 +4,9 @@ from collections.abc import Mapping
 
 import pandas as pd
 
+from synergy_elbow.metrics import correlation_band
 from synergy_elbow.stats import compare_groups, format_anova_markdown
-from synergy_elbow.study1 import correlation_band
+from synergy_elbow.studies.study1.names import PARTS, PERSONALISED_TABLES, cross_tables
 from synergy_elbow.tables import to_markdown
 
 # SPEC §6: the source's results, for the side-by-side summary (shape, not exact values).
@@ -76,17 +77,10 @@ def numbered_tables(
 ) -> dict[str, pd.DataFrame]:
     """The source's table numbers mapped to our tables (tidy; index made a column)."""
     out = {"table_2_3": corr}
-    numbering = [(f"personalised_{inputs}", ("table_2_4", "table_2_5", "table_2_5_tukey"))]
-    numbering += [
-        (f"cross_{n}", names)
-        for n, names in zip(
-            cross_inputs,
-            (("table_2_6", "table_2_7", "table_2_8"), ("table_2_9", "table_2_10", "table_2_11")),
-            strict=False,
-        )
-    ]
+    numbering = [(f"personalised_{inputs}", PERSONALISED_TABLES)]
+    numbering += [(f"cross_{n}", names) for n, names in cross_tables(cross_inputs)]
     for key, names in numbering:
-        for name, part in zip(names, ("descriptives", "anova", "tukey"), strict=True):
+        for name, part in zip(names, PARTS, strict=True):
             table = sets[key][part]
             out[name] = table.reset_index() if part == "anova" else table.copy()
     return {name: t.assign(table=name) for name, t in out.items()}

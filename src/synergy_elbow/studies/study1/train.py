@@ -1,4 +1,4 @@
-"""Study 1 grid: one subject's 36 models in one process, and the cross-subject transfer.
+"""Study 1 training: one subject's 36 models in one process (the transfer is in ``evaluate``).
 
 Importing torch costs seconds, so a job trains its subject's whole grid (never one process
 per model); the data are built once per input set and shared by the methodologies.
@@ -6,7 +6,6 @@ per model); the data are built once per input set and shared by the methodologie
 
 import logging
 import time
-import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -14,22 +13,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.metrics import score, tidy_scores
 from synergy_elbow.models import ModelSpec, build_model
-from synergy_elbow.study1 import (
-    INPUT_SETS,
+from synergy_elbow.seeding import model_seed
+from synergy_elbow.studies.study1.data import (
     Methodology,
     Sequences,
     add_velocities,
     feature_scaling,
-    score,
     sequences,
     targets,
-    tidy_scores,
     to_elbow_deg,
 )
+from synergy_elbow.studies.study1.names import INPUT_SETS, grid_keys, model_name
 from synergy_elbow.train import (
     TrainConfig,
-    load_model,
     make_windows,
     predict,
     save_model,
@@ -52,7 +50,7 @@ class GridSpec:
     trace: tuple[int, int] = (2, 6)  # layers, inputs of the stored test traces
 
     def keys(self) -> list[tuple[str, int, int]]:
-        return [(m, ly, i) for i in self.inputs for m in self.methods for ly in self.layers]
+        return grid_keys(self.methods, self.layers, self.inputs)
 
     def trace_key(self) -> tuple[int, int]:
         """``trace`` where the grid has it, else its deepest model on the most inputs (a
@@ -61,16 +59,6 @@ class GridSpec:
         if layers in self.layers and inputs in self.inputs:
             return self.trace
         return max(self.layers), max(self.inputs)
-
-
-def model_name(method: str, layers: int, inputs: int) -> str:
-    """File stem of one model of the grid, e.g. ``synergy2_M2_I6``."""
-    return f"{method}_M{layers}_I{inputs}"
-
-
-def model_seed(seed: int, subject: str, name: str) -> int:
-    """A stable per-model seed derived from the one config seed."""
-    return zlib.crc32(f"{seed}/{subject}/{name}".encode()) & 0x7FFFFFFF
 
 
 @dataclass(frozen=True)
@@ -201,70 +189,3 @@ def _trace(index, keys: pd.DataFrame, actual, predicted, ids) -> pd.DataFrame:
         }
     )
     return frame.assign(**ids)
-
-
-@dataclass(frozen=True)
-class TestSet:
-    """A subject's test data ready for any model: inputs per input set, actual degrees."""
-
-    subject: str
-    windows: dict[int, np.ndarray]
-    actual_deg: np.ndarray
-    weights: pd.DataFrame
-    scaling: pd.DataFrame
-
-
-def test_set(
-    subject: str,
-    test: pd.DataFrame,
-    fscale: pd.DataFrame,
-    weights: pd.DataFrame,
-    *,
-    inputs: Sequence[int],
-    window: int,
-    by: Sequence[str],
-) -> TestSet:
-    """Normalise a subject's test movements with its own feature scaling (SPEC §6)."""
-    test = add_velocities(test, by=by)
-    windows, actual = {}, None
-    for n in inputs:
-        seqs = sequences(test, fscale, inputs=INPUT_SETS[n], by=by)
-        windows[n] = make_windows(seqs.inputs, None, window=window)[0]
-        actual = np.concatenate(seqs.elbow_deg)
-    return TestSet(subject, windows, actual, weights, fscale)
-
-
-def cross_subject(
-    tests: Sequence[TestSet],
-    model_files: Mapping[str, Sequence[str | Path]],
-    methods: Mapping[str, Methodology],
-    *,
-    direct_scaling: str = "model",
-) -> pd.DataFrame:
-    """Every ordered pair (test subject A, model of subject B): A's inputs into B's model.
-
-    Synergy methodologies reconstruct with A's own synergy matrix and scaling (SPEC §6);
-    direct estimation returns degrees with the model's own (B's) elbow scaling by default
-    (``direct_scaling="model"``), or A's (``"test_subject"``).
-    """
-    rows = []
-    for model_subject, files in model_files.items():
-        for path in files:
-            model, _, extra = load_model(path)
-            method = methods[extra["methodology"]]
-            own = pd.DataFrame(extra["feature_scaling"])
-            for t in tests:
-                raw = predict(model, t.windows[extra["inputs"]])
-                scaling = (
-                    own if (method.variant is None and direct_scaling == "model") else (t.scaling)
-                )
-                degrees = to_elbow_deg(raw, method, weights=t.weights, scaling=scaling)
-                ids = {
-                    "test_subject": t.subject,
-                    "model_subject": model_subject,
-                    "methodology": extra["methodology"],
-                    "layers": extra["layers"],
-                    "inputs": extra["inputs"],
-                }
-                rows.append(tidy_scores(score(t.actual_deg, degrees), **ids))
-    return pd.concat(rows, ignore_index=True)

@@ -6,7 +6,7 @@ Three cases per exported model, scored on the able-bodied subjects' held-out mov
 against the measured (zero-phase filtered) elbow, with the touches of the fingertip that the
 measured shoulder and the predicted elbow give:
 
-* ``a``: zero-phase training, zero-phase test (the offline number of ``study3_eval``);
+* ``a``: zero-phase training, zero-phase test (the offline number of ``studies.study3.evaluate``);
 * ``b``: zero-phase training, the recording streamed through the live path;
 * ``c``: causal training (inputs low-passed as the live path does), streamed likewise.
 
@@ -22,12 +22,11 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from synergy_elbow.kinematics import ELBOW
+from synergy_elbow.angles import ELBOW
+from synergy_elbow.metrics import score
 from synergy_elbow.realtime.live import LiveConfig, group_delay_ms
 from synergy_elbow.realtime.simulate import stream_recording
-from synergy_elbow.study1 import score
-from synergy_elbow.study3 import predict_elbow
-from synergy_elbow.study3_eval import (
+from synergy_elbow.studies.study3.evaluate import (
     EvalSubject,
     _paths,
     healthy_average,
@@ -35,16 +34,13 @@ from synergy_elbow.study3_eval import (
     model_keys,
     similarity_rows,
 )
-from synergy_elbow.study3_reach import touches
+from synergy_elbow.studies.study3.names import CASES
+from synergy_elbow.studies.study3.reach import touches
+from synergy_elbow.studies.study3.train import predict_elbow
 
 log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
-CASES = {
-    "a": "zero-phase training, zero-phase test (offline)",
-    "b": "zero-phase training, live path",
-    "c": "causal training, live path",
-}
 
 
 def live_rules(cfg: Mapping) -> LiveConfig:
@@ -167,7 +163,9 @@ def case_scores(
         for case, (module, meta) in exports.items():
             elbow, _ = live_elbow(module, meta, s.recording, ordered, rules)
             rows.append({"case": case, **_case_row(s, ordered, elbow, radius_m)})
-    return pd.DataFrame(rows).assign(model=name)[["model", "case", *rows[0].keys() - {"case"}]]
+    return pd.DataFrame(rows).assign(model=name)[
+        ["model", "case", *(k for k in rows[0] if k != "case")]
+    ]
 
 
 def case_table(scores: pd.DataFrame) -> pd.DataFrame:
@@ -264,8 +262,8 @@ def read_recording(path: str, *, fs_hz: float, importer: Mapping) -> pd.DataFram
 
 def live_subject(smk_input, name: str, *, cfg: Mapping, importer: Mapping) -> LiveSubject:
     """A subject's named rule inputs (``recording_<s>``, ``movements_<s>``, ``meta_<s>``)
-    as a :class:`LiveSubject` (test movements as ``study3_eval.load_subject`` splits them)."""
-    from synergy_elbow.study3_eval import load_subject
+    as a :class:`LiveSubject` (test movements as ``evaluate.load_subject`` splits them)."""
+    from synergy_elbow.studies.study3.evaluate import load_subject
 
     movements = getattr(smk_input, f"movements_{name}")
     paths = [movements] if isinstance(movements, str) else list(movements)

@@ -1,4 +1,4 @@
-"""Study 3 (SPEC §8): synergy-space CNN-LSTM models of 3D reaching, personal and generic.
+"""Study 3 data (SPEC §8): the train/test split, the averages and the synergy spaces.
 
 A model predicts the activations of a synergy space (PCA of the scaled training averages,
 SPEC §5) from shoulder (3DOF) or shoulder and head (6DOF) angles; the reconstruction
@@ -10,45 +10,33 @@ SPEC §5) from shoulder (3DOF) or shoulder and head (6DOF) angles; the reconstru
   pooled training averages);
 * ``gavg``: the G-Model-AVG, the across-subject average movement per target, same space.
 
-Every model file carries its scaling and synergy matrix (``realtime.export.realtime_extra``),
+Every model file carries its scaling and synergy matrix (``train.realtime_extra``),
 so evaluation, the amputee validation and the TorchScript export read nothing else.
 """
 
 import logging
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from synergy_elbow.kinematics import ELBOW
-from synergy_elbow.models import ModelSpec
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.preprocess import (
     angle_columns,
     apply_scaling,
-    average_movements,
+    averages_with_time,
     fit_scaling,
     invert_scaling,
     time_normalise,
 )
-from synergy_elbow.realtime.export import realtime_extra
+from synergy_elbow.studies.study3.names import VARIANT
 from synergy_elbow.synergy import Synergies, fit_synergies, read_weights, stack_movements
-from synergy_elbow.train import (
-    TrainConfig,
-    TrainResult,
-    fit_model,
-    make_windows,
-    predict,
-    progress_logger,
-)
-
-FloatArray = NDArray[np.float64]
-MODEL_LABELS = {"p": "P-Model", "g": "G-Model", "gavg": "G-Model-AVG"}
-GENERIC = "generic"
-VARIANT = "study3"
 
 log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
 
 
 class Study3Error(ValueError):
@@ -91,18 +79,6 @@ def first_repetitions(movements: pd.DataFrame, /, *, n: int) -> pd.DataFrame:
     """The first ``n`` repetitions (in repetition order) of every target."""
     rank = movements.groupby("target")["repetition"].rank(method="dense")
     return movements[rank <= n].copy()
-
-
-def averages_with_time(movements: pd.DataFrame, /, *, n_samples: int) -> pd.DataFrame:
-    """Per-target averages (``preprocess.average_movements``) with ``time_s`` = phase x the
-    target's mean duration."""
-    cols = ["movement", "target", "repetition", "sample", "time_s", *angle_columns(movements)]
-    averages = average_movements(movements[cols], n_samples=n_samples)
-    duration = movements.groupby("movement").agg(target=("target", "first"), d=("time_s", "max"))
-    mean = duration.groupby("target")["d"].mean()
-    averages["target"] = averages["target"].astype("int64")
-    averages["time_s"] = averages["phase"] * mean.loc[averages["target"]].to_numpy()
-    return averages
 
 
 def across_subject_average(
@@ -249,21 +225,7 @@ def space_from_tables(weights: pd.DataFrame, scaling: pd.DataFrame) -> SynergySp
     return SynergySpace(syn, dofs, scaling[["column", "center_deg", "half_range_deg"]].copy())
 
 
-# --- models ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Fitted:
-    """A trained study-3 model with what its file and the training table need."""
-
-    result: TrainResult
-    spec: ModelSpec
-    extra: dict
-    n_movements: int
-    n_windows: int
-
-
-def _ordered(movements: pd.DataFrame) -> pd.DataFrame:
+def ordered_rows(movements: pd.DataFrame) -> pd.DataFrame:
     return movements.sort_values(["movement", "sample"], kind="stable").reset_index(drop=True)
 
 
@@ -271,102 +233,8 @@ def input_sequences(
     movements: pd.DataFrame, space: SynergySpace, /, *, columns: Sequence[str]
 ) -> list[FloatArray]:
     """Per movement (in movement order) the scaled input columns."""
-    scaled = apply_scaling(_ordered(movements), space.scaling)
+    scaled = apply_scaling(ordered_rows(movements), space.scaling)
     return [g[list(columns)].to_numpy(float) for _, g in scaled.groupby("movement", sort=True)]
-
-
-def fit_space_model(
-    train: pd.DataFrame,
-    space: SynergySpace,
-    /,
-    *,
-    columns: Sequence[str],
-    network: Mapping[str, float],
-    train_cfg: TrainConfig,
-    window: int,
-    stride: int,
-    label: str,
-    meta: Mapping[str, object],
-    inputs_data: pd.DataFrame | None = None,
-) -> Fitted:
-    """Train a CNN-LSTM from ``columns`` to the space's activations on every ``stride``-th
-    window of the training movements (ETA lines in the log).
-
-    ``inputs_data``: the same movements (same ``movement``/``sample`` rows) whose
-    ``columns`` the network is fed instead, e.g. low-passed as the live path does; the
-    targets stay the activations of ``train``."""
-    ordered = _ordered(train)
-    source = ordered if inputs_data is None else _same_rows(_ordered(inputs_data), ordered)
-    x = input_sequences(source, space, columns=columns)
-    c = space.activations(ordered)
-    bounds = np.cumsum([0, *(len(s) for s in x)])
-    y = [c[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-    X, Y, index = make_windows(x, y, window=window)
-    keep = index[:, 1] % stride == 0
-    spec = ModelSpec(
-        kind="cnn_lstm", n_inputs=len(columns), n_outputs=space.synergies.n_kept, **network
-    )
-    progress = progress_logger(label, train_cfg, log=log.info)
-    result = fit_model(spec, X[keep], Y[keep], train_cfg, index=index[keep], progress=progress)
-    syn = space.synergies
-    extra = realtime_extra(
-        columns,
-        space.scaling,
-        synergy_dofs=space.dofs,
-        synergy_W=syn.W,
-        synergy_mean=syn.mean,
-        window=window,
-    )
-    extra |= dict(meta) | {"best_epoch": result.best_epoch, "epochs_run": result.epochs_run}
-    log.info(
-        "%s: %d windows, %d epochs (best %d), %.1f s",
-        label,
-        int(keep.sum()),
-        result.epochs_run,
-        result.best_epoch,
-        result.wall_s,
-    )
-    return Fitted(result, spec, extra, len(x), int(keep.sum()))
-
-
-def _same_rows(inputs: pd.DataFrame, targets: pd.DataFrame) -> pd.DataFrame:
-    keys = ["movement", "sample"]
-    if len(inputs) != len(targets) or not inputs[keys].equals(targets[keys]):
-        raise Study3Error("inputs_data: not the same movement/sample rows as the training data")
-    return inputs
-
-
-def seeded(cfg: TrainConfig, seed: int, name: str) -> TrainConfig:
-    """The trainer settings with a per-model seed from the one config seed."""
-    import zlib
-
-    return replace(cfg, seed=zlib.crc32(f"{seed}/study3/{name}".encode()) & 0x7FFFFFFF)
-
-
-def predict_elbow(
-    model, extra: Mapping, movements: pd.DataFrame, /
-) -> tuple[pd.DataFrame, FloatArray]:
-    """Elbow degrees (samples x 2) predicted for every sample of ``movements`` (ordered by
-    movement and sample; the ordered table is returned beside them)."""
-    space = space_from_extra(extra)
-    ordered = _ordered(movements)
-    x = input_sequences(ordered, space, columns=extra["columns"])
-    X, _, _ = make_windows(x, None, window=int(extra["window"]))
-    return ordered, space.elbow_deg(predict(model, X))
-
-
-def training_row(fitted: Fitted, **keys: object) -> dict[str, object]:
-    """One row of the ``study3_training`` table."""
-    n_params = sum(p.numel() for p in fitted.result.model.parameters())
-    return {
-        **keys,
-        "n_movements": fitted.n_movements,
-        "n_windows": fitted.n_windows,
-        "epochs": fitted.result.epochs_run,
-        "best_epoch": fitted.result.best_epoch,
-        "train_s": float(fitted.result.wall_s),
-        "n_parameters": int(n_params),
-    }
 
 
 # --- jobs ----------------------------------------------------------------------------------------
@@ -418,84 +286,3 @@ def generic_data(
     avg["repetition"] = pd.array(avg["repetition"], dtype="Int64")
     avg["onset_s"] = 0.0
     return space, g_data, avg
-
-
-def train_input_sets(
-    train: pd.DataFrame,
-    space: SynergySpace,
-    /,
-    *,
-    cfg: Mapping,
-    model: str,
-    model_subject: str,
-    seed: int,
-    model_path: Mapping[str, str],
-    inputs_data: pd.DataFrame | None = None,
-    input_filter: str = "zero_phase",
-    member: int = 1,
-) -> dict[str, pd.DataFrame]:
-    """Train, save and tabulate one model per input set of ``model_path`` (keys of
-    ``cfg["inputs"]``). ``inputs_data`` and ``input_filter``: the network's inputs and
-    their name (``fit_space_model``); ``member`` > 1: an ensemble member, its own seed."""
-    from synergy_elbow.train import save_model
-
-    rows, histories = [], []
-    base = TrainConfig(**cfg["training"], progress_every=5)
-    sets = {k: v for k, v in cfg["inputs"].items() if k in model_path}
-    warm_up(len(next(iter(sets.values()))), cfg["network"], threads=base.threads)
-    for i, (inputs, columns) in enumerate(sets.items(), start=1):
-        keys = {"model": model, "inputs": inputs, "model_subject": model_subject}
-        seed_name = f"{model}_{inputs}_{model_subject}" + (f"_m{member}" if member > 1 else "")
-        # the same seed for both input filters: the filter is the only difference
-        name = seed_name + ("" if input_filter == "zero_phase" else f"_{input_filter}")
-        log.info("model %d/%d: %s", i, len(sets), name)
-        fitted = fit_space_model(
-            train,
-            space,
-            columns=columns,
-            network=cfg["network"],
-            train_cfg=seeded(base, seed, seed_name),
-            window=cfg["window"],
-            stride=cfg["train_stride"],
-            label=name,
-            meta={**keys, "input_filter": input_filter, "member": member},
-            inputs_data=inputs_data,
-        )
-        save_model(model_path[inputs], fitted.result.model, fitted.spec, fitted.extra)
-        rows.append(training_row(fitted, **keys))
-        histories.append(fitted.result.history.assign(**keys))
-    return {"training": pd.DataFrame(rows), "history": pd.concat(histories, ignore_index=True)}
-
-
-def warm_up(n_inputs: int, network: Mapping[str, float], *, threads: int) -> None:
-    """One forward/backward pass of a throw-away network: the first LSTM call of a process
-    costs seconds of library set-up, which would otherwise be billed to the first model's
-    training time (and skew the G vs G-AVG comparison)."""
-    import torch
-
-    from synergy_elbow.models import build_model
-
-    spec = ModelSpec(kind="cnn_lstm", n_inputs=n_inputs, n_outputs=1, **network)
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
-        net = build_model(spec, seed=0)
-        net(torch.zeros(8, 10, n_inputs)).sum().backward()
-    finally:
-        torch.set_num_threads(previous)
-
-
-def training_children(training: pd.DataFrame, paths: Mapping[str, str], params: Mapping) -> list:
-    """One MLflow child run per trained model (its training facts as metrics)."""
-    from synergy_elbow.tracking import ChildRun
-
-    facts = ("n_movements", "n_windows", "epochs", "best_epoch", "train_s", "n_parameters")
-    return [
-        ChildRun(
-            f"{r['model']}_{r['inputs']}_{r['model_subject']}",
-            params={**params["network"], **params["training"], "inputs": r["inputs"]},
-            metrics={k: float(r[k]) for k in facts},
-            artifacts=[paths[r["inputs"]]],
-        )
-        for r in training.to_dict("records")
-    ]

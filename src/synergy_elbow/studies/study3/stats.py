@@ -6,7 +6,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from synergy_elbow.study3 import MODEL_LABELS
+from synergy_elbow.studies.study3.names import MODEL_LABELS
 from synergy_elbow.tables import to_markdown
 
 # SPEC §8: the source's results (shape, not exact values: the data differ).

@@ -12,7 +12,8 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from synergy_elbow.kinematics import SHOULDER, ArmSegments, fingertip
+from synergy_elbow.angles import SHOULDER
+from synergy_elbow.kinematics import ArmSegments, fingertip
 from synergy_elbow.preprocess import time_normalise
 from synergy_elbow.targets import segments_of
 

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
 
 COLORS = {"synergy2": "tab:blue", "synergy1": "tab:orange", "direct": "tab:green"}
@@ -59,7 +60,7 @@ def plot_traces(
         ]
         part = part.sort_values(["movement", "sample"])
         t = np.arange(len(part)) / 120.0
-        for col, dof in enumerate(("el_x", "el_y")):
+        for col, dof in enumerate(ELBOW):
             ax = axes[row, col]
             ax.plot(t, part[f"actual_{dof}"], color="k", lw=1.0, label="measured")
             ax.plot(

@@ -8,21 +8,23 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from synergy_elbow.kinematics import ELBOW, ArmSegments
-from synergy_elbow.study1 import score, tidy_scores
-from synergy_elbow.study3 import predict_elbow
-from synergy_elbow.study3_reach import (
+from synergy_elbow.angles import ELBOW
+from synergy_elbow.kinematics import ArmSegments
+from synergy_elbow.metrics import score, tidy_scores
+from synergy_elbow.studies.study3.reach import (
     average_paths,
     fingertip_path,
     path_scores,
     path_similarity,
     touches,
 )
+from synergy_elbow.studies.study3.train import predict_elbow
 from synergy_elbow.targets import target_positions
 from synergy_elbow.train import load_model
 
-PATH_SAMPLES = 100
 """Samples of a time-normalised fingertip path (averages and similarity)."""
+
+PATH_SAMPLES = 100
 
 
 @dataclass(frozen=True)
@@ -169,8 +171,8 @@ def load_subject(
     movement of the training session) with its sidecar's arm and targets."""
     import json
 
-    from synergy_elbow.study3 import split
-    from synergy_elbow.study3_reach import arm_of
+    from synergy_elbow.studies.study3.data import split
+    from synergy_elbow.studies.study3.reach import arm_of
     from synergy_elbow.tables import read_table
 
     movements = pd.concat([read_table(p, "movements") for p in movement_paths])

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
 
 COLORS = {"DRL": "tab:red", "HumanAvg": "tab:blue", "Sparse": "tab:gray", "Hybrid": "tab:green"}
@@ -103,7 +104,7 @@ def plot_traces(
     first = next(iter(predictions.values()))
     first = first[first["test_subject"] == subject]
     movements = sorted(first["movement"].unique())[:n_movements]
-    for ax, dof in zip(axes, ("el_x", "el_y"), strict=True):
+    for ax, dof in zip(axes, ELBOW, strict=True):
         shown = first[first["movement"].isin(movements)]
         ax.plot(np.arange(len(shown)), shown[dof], color="k", lw=1.2, label="measured")
         for kind, table in predictions.items():

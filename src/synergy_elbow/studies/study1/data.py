@@ -1,4 +1,4 @@
-"""Study 1 (SPEC §6): features, targets and scoring of the synergy-space LSTM grid.
+"""Study 1 data (SPEC §6): features and targets of the synergy-space LSTM grid.
 
 Three methodologies predict the elbow from shoulder inputs:
 
@@ -17,21 +17,12 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from synergy_elbow.angles import ELBOW
 from synergy_elbow.preprocess import apply_scaling, fit_scaling, invert_scaling
+from synergy_elbow.studies.study1.names import VELOCITY
 from synergy_elbow.synergy import Synergies, read_weights
 
 FloatArray = NDArray[np.float64]
-
-ELBOW = ("el_x", "el_y")
-SHOULDER = ("sh_x", "sh_y", "sh_z")
-VELOCITY = {"sh_dx": "sh_x", "sh_dy": "sh_y", "sh_dz": "sh_z"}
-# SPEC §6, Table 2.1 of the source: the 2-input scenario is the one without shoulder rotation.
-INPUT_SETS: dict[int, tuple[str, ...]] = {
-    2: ("sh_y", "sh_z"),
-    3: ("sh_x", "sh_y", "sh_z"),
-    4: ("sh_y", "sh_z", "sh_dy", "sh_dz"),
-    6: ("sh_x", "sh_y", "sh_z", "sh_dx", "sh_dy", "sh_dz"),
-}
 
 
 @dataclass(frozen=True)
@@ -150,36 +141,3 @@ def to_elbow_deg(
     full = syn.reconstruct(np.asarray(prediction, float))
     elbow = full[:, [dofs.index(c) for c in ELBOW]]
     return invert_scaling(elbow, scaling, columns=list(ELBOW))
-
-
-def score(actual_deg: FloatArray, predicted_deg: FloatArray) -> dict[str, float]:
-    """RMSE (deg) per elbow DOF and averaged, and Pearson r per DOF (numpy corrcoef)."""
-    actual = np.asarray(actual_deg, float)
-    predicted = np.asarray(predicted_deg, float)
-    out: dict[str, float] = {}
-    for i, dof in enumerate(ELBOW):
-        out[f"rmse_deg.{dof}"] = float(np.sqrt(np.mean((actual[:, i] - predicted[:, i]) ** 2)))
-        out[f"r.{dof}"] = float(np.corrcoef(actual[:, i], predicted[:, i])[0, 1])
-    out["rmse_deg.mean"] = float(np.mean([out[f"rmse_deg.{d}"] for d in ELBOW]))
-    return out
-
-
-def tidy_scores(scores: Mapping[str, float], **keys: object) -> pd.DataFrame:
-    """One row per DOF and metric: the keys as columns, then dof, metric, value."""
-    rows = []
-    for name, value in scores.items():
-        metric, dof = name.split(".")
-        rows.append({**keys, "dof": dof, "metric": metric, "value": float(value)})
-    return pd.DataFrame(rows)
-
-
-def correlation_band(r: float) -> str:
-    """SPEC §6 interpretation bands of |r|."""
-    a = abs(r)
-    if a >= 0.7:
-        return "strong"
-    if a >= 0.3:
-        return "distinct"
-    if a >= 0.1:
-        return "weak"
-    return "none"

@@ -10,6 +10,15 @@ from collections.abc import Sequence
 DRL = "DRL"
 KINDS = ("DRL", "HumanAvg", "Sparse", "Hybrid")
 SCENARIO = {"DRL": "A", "HumanAvg": "A", "Sparse": "B", "Hybrid": "B"}
+# every table statistics_study2 writes, with its schema (synergy_elbow.tables)
+TABLE_SCHEMAS = {
+    "scenario_a": "study2_scenario_a_table",
+    "reach": "study2_reach_table",
+    "table_3_1": "study2_table_3_1",
+    "anova": "study2_anova_table",
+    "similarity": "study2_similarity_table",
+}
+TABLES = tuple(TABLE_SCHEMAS)
 
 
 def model_names(subjects: Sequence[str]) -> list[str]:
@@ -35,3 +44,18 @@ def evaluated_on(name: str, subjects: Sequence[str]) -> list[str]:
     if kind == "HumanAvg":
         return [subject]
     return [s for s in subjects if s != subject]
+
+
+def training_sources(name: str, subjects: Sequence[str]) -> dict[str, list[str]]:
+    """Whose tables a model trains on, by table: ``averages`` (DRL: the rollout's;
+    HumanAvg: every other subject's), ``movements`` (Sparse, Hybrid: the subject's own
+    training session) and ``drl_movements`` (Hybrid: the rollout's movements)."""
+    kind, subject = parse_model(name)
+    if kind == DRL:
+        return {"averages": [DRL]}
+    if kind == "HumanAvg":
+        return {"averages": [s for s in subjects if s != subject]}
+    sources = {"movements": [subject]}
+    if kind == "Hybrid":
+        sources["drl_movements"] = [DRL]
+    return sources

@@ -1,0 +1,99 @@
+"""Compare every Parquet table of two completed runs: the same science, value for value.
+
+``python -m synergy_elbow.compare BEFORE AFTER`` reads each ``results/**.parquet`` under
+both working directories (the MLflow store and the logs aside), drops the wall-time columns
+(``train_s``: how long a job took is no result), and requires the rest to be identical:
+same files, columns, dtypes, rows in the same order and exactly equal values (NaN equal to
+NaN). The tables' schema names ride in the Parquet metadata and are not compared. It prints
+one line per differing file and exits 1 if any differs, so a refactor can show that it
+changed no number (issue 12).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+WALL_TIME_COLUMNS = frozenset({"train_s"})
+SKIPPED = ("mlflow", "logs", "benchmarks", "bench")
+
+
+@dataclass(frozen=True)
+class Difference:
+    path: str
+    why: str
+
+
+def tables(workdir: str | Path) -> dict[str, Path]:
+    """The run's Parquet tables by path relative to the working directory."""
+    root = Path(workdir)
+    found = {}
+    for path in sorted((root / "results").rglob("*.parquet")):
+        rel = path.relative_to(root)
+        if rel.parts[1] in SKIPPED:
+            continue
+        found[rel.as_posix()] = path
+    return found
+
+
+def _comparable(path: Path) -> pd.DataFrame:
+    table = pd.read_parquet(path)
+    return table.drop(columns=[c for c in table.columns if c in WALL_TIME_COLUMNS])
+
+
+def compare_table(before: Path, after: Path) -> str | None:
+    """Why two tables differ, or None when they are identical (wall time aside)."""
+    a, b = _comparable(before), _comparable(after)
+    if set(a.columns) != set(b.columns):
+        return f"columns {sorted(set(a.columns) ^ set(b.columns))} in one run only"
+    if list(a.columns) != list(b.columns):
+        same = compare_values(a, b[list(a.columns)])
+        return "columns in another order" + (" (values identical)" if same is None else f"; {same}")
+    return compare_values(a, b)
+
+
+def compare_values(a: pd.DataFrame, b: pd.DataFrame) -> str | None:
+    """Why two tables with the same columns differ in their rows, or None."""
+    if len(a) != len(b):
+        return f"{len(a)} rows before, {len(b)} after"
+    for column in a.columns:
+        x, y = a[column], b[column]
+        if x.dtype != y.dtype:
+            return f"column {column}: dtype {x.dtype} before, {y.dtype} after"
+        same = (x.isna() & y.isna()) | (x == y).fillna(False)
+        if not bool(same.all()):
+            row = int((~same).to_numpy().nonzero()[0][0])
+            return f"column {column}, row {row}: {x.iloc[row]!r} before, {y.iloc[row]!r} after"
+    return None
+
+
+def compare_runs(before: str | Path, after: str | Path) -> tuple[int, list[Difference]]:
+    """The number of tables compared and every difference between the two runs."""
+    old, new = tables(before), tables(after)
+    diffs = [Difference(p, "only before") for p in sorted(set(old) - set(new))]
+    diffs += [Difference(p, "only after") for p in sorted(set(new) - set(old))]
+    for rel in sorted(set(old) & set(new)):
+        why = compare_table(old[rel], new[rel])
+        if why is not None:
+            diffs.append(Difference(rel, why))
+    return len(set(old) | set(new)), diffs
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("before", help="working directory of the first run")
+    parser.add_argument("after", help="working directory of the second run")
+    args = parser.parse_args(argv)
+    n, diffs = compare_runs(args.before, args.after)
+    for d in diffs:
+        print(f"DIFFERS {d.path}: {d.why}")
+    print(f"{n} tables, {n - len(diffs)} identical, {len(diffs)} differ")
+    return 1 if diffs else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

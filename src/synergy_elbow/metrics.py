@@ -1,0 +1,44 @@
+"""Scores shared by every study: RMSE and Pearson r per elbow DOF, tidy rows, bands."""
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from synergy_elbow.angles import ELBOW
+
+FloatArray = NDArray[np.float64]
+
+
+def score(actual_deg: FloatArray, predicted_deg: FloatArray) -> dict[str, float]:
+    """RMSE (deg) per elbow DOF and averaged, and Pearson r per DOF (numpy corrcoef)."""
+    actual = np.asarray(actual_deg, float)
+    predicted = np.asarray(predicted_deg, float)
+    out: dict[str, float] = {}
+    for i, dof in enumerate(ELBOW):
+        out[f"rmse_deg.{dof}"] = float(np.sqrt(np.mean((actual[:, i] - predicted[:, i]) ** 2)))
+        out[f"r.{dof}"] = float(np.corrcoef(actual[:, i], predicted[:, i])[0, 1])
+    out["rmse_deg.mean"] = float(np.mean([out[f"rmse_deg.{d}"] for d in ELBOW]))
+    return out
+
+
+def tidy_scores(scores: Mapping[str, float], **keys: object) -> pd.DataFrame:
+    """One row per DOF and metric: the keys as columns, then dof, metric, value."""
+    rows = []
+    for name, value in scores.items():
+        metric, dof = name.split(".")
+        rows.append({**keys, "dof": dof, "metric": metric, "value": float(value)})
+    return pd.DataFrame(rows)
+
+
+def correlation_band(r: float) -> str:
+    """SPEC §6 interpretation bands of |r|."""
+    a = abs(r)
+    if a >= 0.7:
+        return "strong"
+    if a >= 0.3:
+        return "distinct"
+    if a >= 0.1:
+        return "weak"
+    return "none"

@@ -1,0 +1,71 @@
+"""Study 1's names, for the DAG and the package alike (no numpy, no torch): input-set codes,
+model names in grid order, and the numbered tables.
+
+``inputs`` in study 1 is an input-set code (2, 3, 4 or 6, Table 2.1 of the source); the
+columns behind each code are :data:`INPUT_SETS`.
+"""
+
+from collections.abc import Iterable, Sequence
+
+from synergy_elbow.angles import SHOULDER
+
+# shoulder angular velocities (deg/s) and the angle each is the derivative of
+VELOCITY = {"sh_dx": "sh_x", "sh_dy": "sh_y", "sh_dz": "sh_z"}
+# SPEC §6, Table 2.1 of the source: the 2-input scenario is the one without shoulder rotation.
+INPUT_SETS: dict[int, tuple[str, ...]] = {
+    2: ("sh_y", "sh_z"),
+    3: SHOULDER,
+    4: ("sh_y", "sh_z", "sh_dy", "sh_dz"),
+    6: ("sh_x", "sh_y", "sh_z", "sh_dx", "sh_dy", "sh_dz"),
+}
+# the personalised comparison, then one table triple per cross-subject input set, in the
+# source's numbering; sets beyond the source's two are named by their code
+PERSONALISED_TABLES = ("table_2_4", "table_2_5", "table_2_5_tukey")
+CROSS_TABLES = (("table_2_6", "table_2_7", "table_2_8"), ("table_2_9", "table_2_10", "table_2_11"))
+PARTS = ("descriptives", "anova", "tukey")
+PART_SCHEMAS = {
+    "descriptives": "descriptives_table",
+    "anova": "anova_table",
+    "tukey": "tukey_table",
+}
+
+
+def model_name(method: str, layers: int, inputs: int) -> str:
+    """File stem of one model of the grid, e.g. ``synergy2_M2_I6``."""
+    return f"{method}_M{layers}_I{inputs}"
+
+
+def grid_keys(
+    methods: Iterable[str], layers: Sequence[int], inputs: Sequence[int]
+) -> list[tuple[str, int, int]]:
+    """``(method, layers, inputs)`` of every model, in the grid's order: input set, then
+    methodology, then depth (a job builds each input set's data once)."""
+    methods = list(methods)
+    return [(m, ly, i) for i in inputs for m in methods for ly in layers]
+
+
+def model_names(methods: Iterable[str], layers: Sequence[int], inputs: Sequence[int]) -> list[str]:
+    """Every model's file stem, in grid order."""
+    return [model_name(*key) for key in grid_keys(methods, layers, inputs)]
+
+
+def cross_tables(cross_inputs: Sequence[int]) -> list[tuple[int, tuple[str, str, str]]]:
+    """``(input set, (descriptives, anova, tukey) table names)`` per cross-subject set."""
+    return [
+        (n, CROSS_TABLES[k] if k < len(CROSS_TABLES) else tuple(f"cross_I{n}_{p}" for p in PARTS))
+        for k, n in enumerate(cross_inputs)
+    ]
+
+
+def table_schemas(cross_inputs: Sequence[int]) -> dict[str, str]:
+    """Every table ``statistics_study1`` writes, with its schema (``synergy_elbow.tables``):
+    Table 2.3, the personalised triple, then the cross-subject triples."""
+    schemas = {"table_2_3": "correlation_table"}
+    for group in [PERSONALISED_TABLES, *(names for _, names in cross_tables(cross_inputs))]:
+        schemas |= {name: PART_SCHEMAS[part] for name, part in zip(group, PARTS, strict=True)}
+    return schemas
+
+
+def table_names(cross_inputs: Sequence[int]) -> list[str]:
+    """Every table ``statistics_study1`` writes, in order."""
+    return list(table_schemas(cross_inputs))

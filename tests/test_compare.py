@@ -1,0 +1,47 @@
+"""The run comparison: identical tables pass, any changed number is named."""
+
+import numpy as np
+import pandas as pd
+
+from synergy_elbow.compare import compare_runs, main
+
+
+def _run(root, tables):
+    for rel, table in tables.items():
+        path = root / "results" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        table.to_parquet(path)
+    return root
+
+
+def _table(**changes):
+    table = pd.DataFrame({"subject": ["S01", "S02"], "value": [1.5, np.nan], "train_s": [3.0, 4.0]})
+    return table.assign(**changes)
+
+
+def test_identical_runs_and_wall_time_ignored(tmp_path):
+    a = _run(tmp_path / "a", {"study1/x.parquet": _table(), "mlflow/m.parquet": _table()})
+    b = _run(tmp_path / "b", {"study1/x.parquet": _table(train_s=[9.0, 1.0])})
+    assert compare_runs(a, b) == (1, [])
+    assert main([str(a), str(b)]) == 0
+
+
+def test_a_changed_value_a_dtype_and_a_missing_table_are_named(tmp_path, capsys):
+    a = _run(
+        tmp_path / "a", {"s/x.parquet": _table(), "s/y.parquet": _table(), "s/z.parquet": _table()}
+    )
+    b = _run(
+        tmp_path / "b",
+        {
+            "s/x.parquet": _table(value=[1.5000001, np.nan]),
+            "s/y.parquet": _table(value=["1.5", None]),
+        },
+    )
+    n, diffs = compare_runs(a, b)
+    assert n == 3
+    why = {d.path: d.why for d in diffs}
+    assert why["results/s/x.parquet"].startswith("column value, row 0")
+    assert "dtype" in why["results/s/y.parquet"]
+    assert why["results/s/z.parquet"] == "only before"
+    assert main([str(a), str(b)]) == 1
+    assert "3 tables, 0 identical, 3 differ" in capsys.readouterr().out
