@@ -230,7 +230,7 @@ study1:
   inputs: [2, 3, 4, 6]
   # previous time steps per prediction (SPEC §6)
   window: 10
-  # averages: the subject's averaged dataset-1 movements (SPEC); movements: every single dataset-1 movement, activations by projection onto W
+  # averages: the subject's averaged dataset-1 movements (our reading of the source; SPEC §6 does not say); movements: every single dataset-1 movement, activations by projection onto W
   train_on: "averages"
   # network
   lstm:
@@ -252,7 +252,7 @@ study1:
     min_epochs: 40
     # smallest validation-loss gain that counts
     min_delta: 1e-05
-    # blocks held out for validation
+    # blocks held out for validation (0 = none: all epochs run)
     val_fraction: 0.2
     # samples per block of the blocked split
     val_block: 50
@@ -350,7 +350,7 @@ study2:
     min_epochs: 20
     # smallest validation-loss gain that counts
     min_delta: 1e-05
-    # blocks held out for validation
+    # blocks held out for validation (0 = none: all epochs run)
     val_fraction: 0.2
     # samples per block of the blocked split
     val_block: 50
@@ -412,7 +412,7 @@ study3:
     min_epochs: 12
     # smallest validation-loss gain that counts
     min_delta: 1e-05
-    # blocks held out for validation
+    # blocks held out for validation (0 = none: all epochs run)
     val_fraction: 0.2
     # samples per block of the blocked split
     val_block: 50

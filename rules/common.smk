@@ -7,6 +7,7 @@ from pathlib import Path
 from snakemake.logging import logger
 
 from synergy_elbow import tracking
+from synergy_elbow.angles import ELBOW, SHOULDER
 from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
 from synergy_elbow.codedeps import import_closure
 from synergy_elbow.config import validate_config
@@ -69,6 +70,29 @@ def has_elbow(protocol, subject):
 
 def elbow_subjects(protocol):
     return [s for s in subjects(protocol) if has_elbow(protocol, s)]
+
+
+for _study, _needed in (("study1", 1), ("study2", 2), ("study3", 1)):
+    _p = config[_study]["protocol"]
+    if _p in PROTOCOLS and len(elbow_subjects(_p)) < _needed:
+        raise ValueError(
+            f"{_study} runs on {_p} (data.protocols), which needs at least {_needed} "
+            f"subject(s) with elbow angles; {RAW}/{_p} has {elbow_subjects(_p)}"
+        )
+
+
+def required_columns(wildcards):
+    """The angle columns a recording must provide (its check step fails naming the file
+    and the column otherwise): the shoulder, the elbow for a subject with elbow data, and
+    the inputs of a study that runs on its protocol."""
+    columns = list(SHOULDER)
+    if has_elbow(wildcards.protocol, wildcards.subject):
+        columns += ELBOW
+    if config["study2"]["protocol"] == wildcards.protocol:
+        columns += config["study2"]["inputs"]
+    if config["study3"]["protocol"] == wildcards.protocol:
+        columns += [c for cols in config["study3"]["inputs"].values() for c in cols]
+    return list(dict.fromkeys(columns))
 
 
 # What one synthetic recording reads: the cohort's parameters, not how many subjects it has

@@ -63,6 +63,11 @@ rule cohort_sanity:
         runtime=10,
     params:
         cfg={"fs_hz": config["preprocess"]["fs_hz"]},
+        without_elbow={
+            f"{p}/{s}": why
+            for p in PROTOCOLS
+            for s, why in DISCOVERED[p].without_elbow.items()
+        },
     script:
         "../workflow_scripts/cohort_sanity.py"
 

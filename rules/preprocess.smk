@@ -21,6 +21,7 @@ rule preprocess_recording:
             for k in ("fs_hz", "max_gap_s", "min_duration_s", "filter", "segment")
         },
         importer={} if SYNTHETIC else config["data"]["importer"],
+        required=required_columns,
     script:
         "../workflow_scripts/preprocess_recording.py"
 

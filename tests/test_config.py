@@ -37,11 +37,26 @@ def test_rendered_defaults_are_the_schema_defaults():
         ({"data": {"protocols": ["P4"]}}, "data.protocols.0"),
         ({"preprocess": {"cutof_hz": 10}}, "preprocess.cutof_hz"),
         ({"seed": -1}, "seed"),
+        ({"preprocess": {"filter": {"cutoff_hz": 70}}}, "preprocess.filter.cutoff_hz"),
+        ({"preprocess": {"fs_hz": 18}}, "preprocess.filter.cutoff_hz"),
+        ({"data": {"synthetic": {"subjects": {"P1": -2}}}}, "data.synthetic.subjects.P1"),
+        ({"data": {"synthetic": {"amputees": {"P3": -1}}}}, "data.synthetic.amputees.P3"),
     ],
 )
 def test_bad_values_name_their_key(override, key):
     with pytest.raises(ConfigError, match=rf"config key {key}\b"):
         validate_config(override)
+
+
+@pytest.mark.parametrize(
+    ("subjects", "study", "needed"),
+    [({"P1": 0, "P2": 6, "P3": 6}, "study1", 1), ({"P1": 14, "P2": 1, "P3": 6}, "study2", 2)],
+)
+def test_a_study_without_subjects_is_a_config_error(subjects, study, needed):
+    with pytest.raises(ConfigError, match=rf"{study} runs on P\d .*at least {needed}"):
+        validate_config({"data": {"synthetic": {"subjects": subjects}}})
+    others = [p for p in ("P1", "P2", "P3") if subjects[p] >= needed]
+    validate_config({"data": {"protocols": others, "synthetic": {"subjects": subjects}}})
 
 
 def test_variants_need_two_distinct_dofs():

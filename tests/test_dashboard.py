@@ -152,6 +152,29 @@ def test_dashboard_lists_the_runs_and_renders(tmp_path, tracking_env, daemons):
     assert pixels.std() > 0.05 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50
 
 
+@pytest.mark.browser
+def test_an_experiment_opens_on_its_runs_table(tmp_path, tracking_env, daemons):
+    """MLflow 3 opens an experiment by its kind: untagged, it shows the GenAI trace
+    onboarding ("Send your first trace"); ours are tagged model-training experiments."""
+    ensure_debian_packages(["chromium"], [CHROMIUM])
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    (tmp_path / "bars.txt").write_text("an artifact")
+    _log_tiny_runs(uri, tmp_path / "bars.txt")
+    base = _start(daemons, "mlflow-ui", dashboard.ui_command(uri, port=free_port()))
+    found = _post(base, "experiments/search", {"max_results": 100})["experiments"]
+    (study1,) = [e for e in found if e["name"] == "tiny-study1"]
+    tags = {t["key"]: t["value"] for t in study1.get("tags", [])}
+    assert tags["mlflow.experimentKind"] == "custom_model_development"
+    assert "SPEC §6" in tags["mlflow.note.content"]
+    shot = ROOT / "results" / "dashboard" / "mlflow_experiment.png"
+    url = dashboard.runs_url(port=int(base.rsplit(":", 1)[1])).replace(
+        "#/experiments", f"#/experiments/{study1['experiment_id']}"
+    )
+    dom = _render(url, shot, tmp_path, daemons)
+    assert "train_study1-S01" in dom, dom[-3000:]
+    assert "first trace" not in dom.lower()
+
+
 def test_tracking_server_takes_runs_over_http(tmp_path, tracking_env, daemons):
     store = f"sqlite:///{tmp_path / 'server.db'}"
     cmd = dashboard.server_command(store, tmp_path / "artifacts", port=free_port())

@@ -23,8 +23,14 @@ from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import RecordingError, write_recording
 from synergy_elbow.io.export import angles_to_bvh
-from synergy_elbow.io.folder import discover_recordings
-from synergy_elbow.preprocess import butterworth_lowpass, segment_recording
+from synergy_elbow.io.folder import discover, discover_recordings
+from synergy_elbow.io.plain import check_sidecar_rate
+from synergy_elbow.preprocess import (
+    PreprocessError,
+    butterworth_lowpass,
+    check_recording,
+    segment_recording,
+)
 from synergy_elbow.targets import TargetError, assign_targets
 
 COHORT = CohortConfig(
@@ -103,6 +109,68 @@ def test_discovery_skips_sidecars_and_refuses_ambiguous_sessions(tmp_path):
     (subject / "d2.bvh").write_text("x")
     with pytest.raises(RecordingError, match="two recordings of session 'd2'"):
         discover_recordings(tmp_path, "P1")
+
+
+def _plain(path: Path, columns, meta=None) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = "\n".join(
+        ",".join(f"{0.1 * i + k:.3f}" for k in range(len(columns) + 1)) for i in range(5)
+    )
+    path.write_text(",".join(["time_s", *columns]) + "\n" + rows + "\n")
+    if meta is not None:
+        path.with_suffix(".json").write_text(json.dumps(meta))
+    return path
+
+
+def test_only_a_flagged_or_elbowless_subject_counts_as_an_amputee(tmp_path):
+    arm = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
+    _plain(tmp_path / "P1/S01/d1.csv", arm)
+    _plain(tmp_path / "P1/S01/d2.csv", arm[:4])  # el_y missing: its own check fails later
+    _plain(tmp_path / "P1/S02/d1.csv", arm, meta={"amputee": True})
+    _plain(tmp_path / "P1/S03/d1.csv", arm[:3])
+    _plain(tmp_path / "P1/S03/d2.csv", arm[:3])
+    found = discover(tmp_path, "P1", options={})
+    assert found.subjects() == ["S01", "S02", "S03"]
+    assert set(found.without_elbow) == {"S02", "S03"}
+    assert "amputee" in found.without_elbow["S02"] and "no elbow" in found.without_elbow["S03"]
+
+
+def test_an_empty_file_or_a_false_amputee_flag_fails_naming_the_files(tmp_path):
+    empty = tmp_path / "P1/S01/d1.csv"
+    empty.parent.mkdir(parents=True)
+    empty.write_text("")
+    with pytest.raises(RecordingError, match=re.escape(f"{empty}: empty file")):
+        discover(tmp_path, "P1", options={})
+    empty.unlink()
+    path = _plain(tmp_path / "P1/S01/d1.csv", ["sh_x", "sh_y", "sh_z"], meta={"amputee": False})
+    with pytest.raises(
+        RecordingError, match=rf"{re.escape(str(path))}: no elbow columns.*d1\.json"
+    ):
+        discover(tmp_path, "P1", options={})
+
+
+def test_a_missing_input_column_fails_the_check_naming_file_and_column():
+    samples = pd.DataFrame({"time_s": np.arange(600) / 120.0})
+    for i, c in enumerate(["sh_y", "sh_z", "el_x", "el_y"]):
+        samples[c] = np.sin(np.arange(600) / 50.0 + i)
+    with pytest.raises(PreprocessError, match=r"rec\.csv: no column sh_x \(it has sh_y"):
+        check_recording(
+            samples,
+            source="rec.csv",
+            fs_hz=120.0,
+            max_gap_s=0.25,
+            min_duration_s=3.0,
+            required=["sh_x", "sh_y", "sh_z", "el_x", "el_y"],
+        )
+
+
+def test_a_sidecar_rate_that_contradicts_the_time_stamps_fails_naming_both():
+    check_sidecar_rate({"fs_hz": 120}, meta_path="s1.json", source="s1.csv", data_rate_hz=120.0)
+    check_sidecar_rate({}, meta_path="s1.json", source="s1.csv", data_rate_hz=60.0)
+    with pytest.raises(
+        RecordingError, match=r"s1\.json: fs_hz is 100 Hz, but .*s1\.csv are at 120 Hz"
+    ):
+        check_sidecar_rate({"fs_hz": 100}, meta_path="s1.json", source="s1.csv", data_rate_hz=120.0)
 
 
 def test_targets_are_assigned_from_the_fingertip_reach_end():

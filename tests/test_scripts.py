@@ -54,7 +54,7 @@ def _preprocess(tmp_path, csv: Path, events: Path | None = None):
         tmp_path,
         input={"csv": str(csv), **({"events": str(events)} if events else {})},
         output={"movements": str(tmp_path / "out" / "s1.movements.parquet")},
-        params={"cfg": PRE},
+        params={"cfg": PRE, "required": ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]},
         protocol="P2",
         subject="S01",
         session="s1",
@@ -164,11 +164,12 @@ def test_cohort_sanity_script_reports_every_metric_and_joint(tmp_path, recording
         tmp_path,
         input={"movements": [str(movements)], "meta": [str(recording.with_suffix(".json"))]},
         output=out,
-        params={"cfg": {"fs_hz": 120}},
+        params={"cfg": {"fs_hz": 120}, "without_elbow": {"P3/A01": "amputee in its sidecar"}},
     )
     script("cohort_sanity")(job)
     text = Path(out["summary_md"]).read_text()
     for needle in ("duration_s", "peak_speed_m_s", "path_ratio", "rom_el_y_deg", "Atkeson"):
         assert needle in text
+    assert "- P3/A01: amputee in its sidecar" in text  # the subjects left out, and why
     assert len(pd.read_csv(out["summary_csv"])) == 5
     assert Path(out["figure"]).stat().st_size > 10_000

@@ -109,3 +109,64 @@ def test_series_keep_their_steps(store):
         (200, 0.25),
         (300, 0.1),
     ]
+
+
+SLOW_JOB = textwrap.dedent(
+    """
+    import time
+    from synergy_elbow.tracking import log_run
+    time.sleep(1.5)  # the job's work, before it logs
+    log_run(stage="study1", rule="slow", metrics={"x": 1})
+    """
+)
+
+
+def test_a_run_spans_the_jobs_real_start_and_end(store):
+    done = subprocess.run([sys.executable, "-c", SLOW_JOB], env=os.environ.copy(), check=False)
+    assert done.returncode == 0
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(store)
+    experiment = client.get_experiment_by_name("t-study1")
+    (run,) = client.search_runs([experiment.experiment_id])
+    assert run.info.end_time - run.info.start_time >= 1400  # not the few ms of logging
+
+
+class _Smk:
+    """What a failing rule script's ``snakemake`` object offers."""
+
+    rule = "train_study1"
+    log = ["results/logs/study1/train_study1/S07.log"]
+    wildcards = {"subject": "S07"}
+
+
+def test_a_failed_job_is_a_failed_run_with_its_error(store):
+    def main(smk):
+        raise ValueError("S07.csv, line 3: 2 fields, expected 9")
+
+    with pytest.raises(ValueError, match="line 3"):
+        tracking.run_script(main, _Smk())
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(store)
+    experiment = client.get_experiment_by_name("t-study1")
+    (run,) = client.search_runs([experiment.experiment_id])
+    assert run.info.status == "FAILED"
+    assert run.info.run_name == "train_study1-S07"
+    assert run.data.tags["error"] == "ValueError: S07.csv, line 3: 2 fields, expected 9"
+    assert [a.path for a in client.list_artifacts(run.info.run_id)] == ["error.txt"]
+
+
+def test_experiments_are_model_training_ones_with_a_description(store):
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(store)
+    for stage in tracking.STAGES:
+        tags = client.get_experiment_by_name(f"t-{stage}").tags
+        assert tags["mlflow.experimentKind"] == "custom_model_development"
+        assert "SPEC §" in tags["mlflow.note.content"]
+    # an older store gets the tags on the next start
+    old = client.get_experiment_by_name("t-data").experiment_id
+    client.delete_experiment_tag(old, "mlflow.experimentKind")
+    tracking.init_store()
+    assert client.get_experiment(old).tags["mlflow.experimentKind"] == "custom_model_development"

@@ -232,7 +232,7 @@ def test_a_policy_that_misses_never_becomes_drl_data(ran, tmp_path):
 @pytest.mark.parametrize("study,protocol", [("study1", "P1"), ("study2", "P2"), ("study3", "P3")])
 def test_a_study_has_no_jobs_without_its_protocol(tmp_path, study, protocol):
     others = [p for p in ("P1", "P2", "P3") if p != protocol]
-    cfg = {"data": {"protocols": others, "synthetic": {"subjects": {p: 1 for p in others}}}}
+    cfg = {"data": {"protocols": others, "synthetic": {"subjects": {p: 2 for p in others}}}}
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(validate_config(cfg)))
     jobs = planned(tmp_path)
     assert jobs and not any(k.endswith(study) for k in jobs)

@@ -4,7 +4,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import load_subject
 from synergy_elbow.studies.study3.live import amputee_live, live_rules, live_subject
 from synergy_elbow.tables import write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -37,4 +37,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -3,7 +3,7 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.preprocess import subject_averages
 from synergy_elbow.tables import read_table, write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -30,4 +30,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -10,7 +10,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.realtime.export import load_realtime
 from synergy_elbow.tables import write_table
 from synergy_elbow.targets import segments_of
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -48,4 +48,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -14,7 +14,7 @@ from synergy_elbow.sanity import (
     summarise,
 )
 from synergy_elbow.tables import read_table, to_markdown, write_table, write_text
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def _recording_metrics(movements: pd.DataFrame, meta: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -30,6 +30,12 @@ def _recording_metrics(movements: pd.DataFrame, meta: dict) -> tuple[pd.DataFram
         movement_metrics(samples, bounds, meta, track=track),
         speed_profiles(samples, bounds, meta, track=track),
     )
+
+
+def _without_elbow(subjects: dict[str, str]) -> str:
+    """The subjects left out of this report and of every elbow model, and why."""
+    lines = [f"- {who}: {why}" for who, why in sorted(subjects.items())] or ["- none"]
+    return "\n## Subjects without elbow angles (treated as amputees)\n\n" + "\n".join(lines) + "\n"
 
 
 def main(smk) -> None:
@@ -62,7 +68,8 @@ def main(smk) -> None:
         + "\n## Joint ranges over all movements\n\n"
         + to_markdown(ranges)
         + "\n## Published values\n\n"
-        + to_markdown(reference),
+        + to_markdown(reference)
+        + _without_elbow(dict(smk.params.without_elbow)),
         smk.output.summary_md,
     )
     plot_sanity(metrics, reference, smk.output.figure, profiles=pd.concat(profiles))
@@ -76,4 +83,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

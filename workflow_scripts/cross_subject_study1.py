@@ -6,7 +6,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study1.data import methodologies
 from synergy_elbow.studies.study1.evaluate import cross_subject, test_set
 from synergy_elbow.tables import read_table, write_table, write_text
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -50,4 +50,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

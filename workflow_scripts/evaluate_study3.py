@@ -9,7 +9,7 @@ from synergy_elbow.studies.study3.figures import (
     plot_traces,
 )
 from synergy_elbow.tables import write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 SCHEMAS = {
     "metrics": "study3_metrics",
@@ -47,4 +47,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

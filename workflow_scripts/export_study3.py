@@ -6,7 +6,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import export_checked
 from synergy_elbow.studies.study3.live import live_meta, live_rules
 from synergy_elbow.tables import read_table, write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def _sources(smk, name: str) -> list[str]:
@@ -40,4 +40,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

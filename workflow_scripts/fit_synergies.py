@@ -4,7 +4,7 @@ from synergy_elbow.figures import plot_reconstruction, plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.synergy import synergy_tables
 from synergy_elbow.tables import read_table, write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 TABLES = {
     "weights": "synergy_weights",
@@ -71,4 +71,4 @@ def _with_keys(frames, w):
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

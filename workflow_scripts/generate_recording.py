@@ -6,7 +6,7 @@ from synergy_elbow.cohort import generate_recording
 from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.io import write_recording
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -33,4 +33,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

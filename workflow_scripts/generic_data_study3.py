@@ -5,7 +5,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import generic_data, space_tables, split
 from synergy_elbow.studies.study3.names import GENERIC
 from synergy_elbow.tables import read_table, write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -34,4 +34,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -3,7 +3,7 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.live import live_evaluation, live_rules, live_subject
 from synergy_elbow.tables import write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 SCHEMAS = {
     "scores": "study3_live_scores",
@@ -48,4 +48,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -5,11 +5,12 @@ import logging
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.io import load_recording, read_events, read_meta
 from synergy_elbow.io.folder import load_options
+from synergy_elbow.io.plain import check_sidecar_rate
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.tables import write_table
 from synergy_elbow.targets import assign_targets
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def _targets(movements, meta, segments, max_distance_m):
@@ -29,6 +30,10 @@ def main(smk) -> None:
     events_path = getattr(smk.input, "events", None)
     meta = read_meta(smk.input.meta) if getattr(smk.input, "meta", None) else {}
     raw = load_recording(source, fs_hz=cfg["fs_hz"], **load_options(importer))
+    if meta:
+        check_sidecar_rate(
+            meta, meta_path=smk.input.meta, source=source, data_rate_hz=raw.attrs["source_fs_hz"]
+        )
     if meta.get("amputee", False):
         raw = raw.drop(columns=[c for c in ELBOW if c in raw.columns])
     clean = check_recording(
@@ -37,6 +42,7 @@ def main(smk) -> None:
         fs_hz=cfg["fs_hz"],
         max_gap_s=cfg["max_gap_s"],
         min_duration_s=cfg["min_duration_s"],
+        required=list(smk.params.required),
     )
     filtered = butterworth_lowpass(clean, fs_hz=cfg["fs_hz"], **cfg["filter"])
     events = read_events(events_path) if events_path else None
@@ -64,4 +70,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

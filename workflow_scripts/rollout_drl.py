@@ -9,7 +9,7 @@ from synergy_elbow.io import write_recording
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study2.figures import plot_reach_paths
 from synergy_elbow.tables import to_markdown, write_table, write_text
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -44,4 +44,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -11,7 +11,7 @@ from synergy_elbow.studies.study1.stats import (
     tables_markdown,
 )
 from synergy_elbow.tables import read_table, read_tables, write_table, write_text
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -54,4 +54,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

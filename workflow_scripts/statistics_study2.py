@@ -10,7 +10,7 @@ from synergy_elbow.studies.study2.data import training_averages
 from synergy_elbow.studies.study2.evaluate import similarity
 from synergy_elbow.studies.study2.names import TABLE_SCHEMAS, parse_model
 from synergy_elbow.tables import read_table, read_tables, to_markdown, write_table, write_text
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def _target_angles(meta: dict) -> dict[int, float]:
@@ -81,4 +81,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -4,7 +4,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_tables, split, subject_space
 from synergy_elbow.studies.study3.train import train_input_sets, training_children
 from synergy_elbow.tables import read_tables, write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -40,4 +40,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -8,7 +8,7 @@ from synergy_elbow.drl.sac import train_sac
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study2.figures import plot_learning_curve
 from synergy_elbow.tables import write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
@@ -51,4 +51,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -8,7 +8,7 @@ from synergy_elbow.studies.study1.figures import plot_rmse_bars
 from synergy_elbow.studies.study1.names import model_name
 from synergy_elbow.studies.study1.train import GridSpec, train_subject_grid
 from synergy_elbow.tables import read_table, write_table
-from synergy_elbow.tracking import ChildRun, log_run
+from synergy_elbow.tracking import ChildRun, log_run, run_script
 from synergy_elbow.train import TrainConfig
 
 
@@ -92,4 +92,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -8,7 +8,7 @@ from synergy_elbow.studies.study2.evaluate import evaluate_fitted
 from synergy_elbow.studies.study2.names import parse_model
 from synergy_elbow.studies.study2.train import fit_named_model
 from synergy_elbow.tables import read_table, read_tables, write_table
-from synergy_elbow.tracking import log_run
+from synergy_elbow.tracking import log_run, run_script
 from synergy_elbow.train import save_model
 
 SCHEMAS = {
@@ -62,4 +62,4 @@ def main(smk) -> None:
 
 
 if __name__ == "__main__":
-    main(snakemake)  # noqa: F821  (injected by Snakemake)
+    run_script(main, snakemake)  # noqa: F821  (injected by Snakemake)

@@ -4,6 +4,7 @@
 raises :class:`ConfigError` naming the dotted key, the value and what is allowed.
 """
 
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -120,6 +121,15 @@ class PreprocessConfig(_Strict):
         description="session whose averages train models and give the normalisation scale",
     )
 
+    @model_validator(mode="after")
+    def _below_nyquist(self) -> "PreprocessConfig":
+        if self.filter.cutoff_hz >= self.fs_hz / 2:
+            raise ValueError(
+                f"filter.cutoff_hz: {self.filter.cutoff_hz} Hz must be below half of fs_hz "
+                f"({self.fs_hz / 2} Hz, the Nyquist frequency)"
+            )
+        return self
+
 
 class SynergyConfig(_Strict):
     variance_threshold: float = Field(
@@ -204,8 +214,9 @@ class Study1Config(_Strict):
     window: int = Field(10, ge=1, description="previous time steps per prediction (SPEC §6)")
     train_on: Literal["averages", "movements"] = Field(
         "averages",
-        description="averages: the subject's averaged dataset-1 movements (SPEC); movements: "
-        "every single dataset-1 movement, activations by projection onto W",
+        description="averages: the subject's averaged dataset-1 movements (our reading of the "
+        "source; SPEC §6 does not say); movements: every single dataset-1 movement, "
+        "activations by projection onto W",
     )
     lstm: LstmConfig = Field(default_factory=LstmConfig, description="network")
     training: TrainingConfig = Field(default_factory=TrainingConfig, description="trainer")
@@ -556,14 +567,39 @@ class Config(_Strict):
     study3: Study3Config = Field(default_factory=Study3Config, description="SPEC §8")
     mlflow: MlflowConfig = Field(default_factory=MlflowConfig, description="tracking")
 
+    @model_validator(mode="after")
+    def _studies_have_subjects(self) -> "Config":
+        """A study on a protocol needs able-bodied subjects there (study 2's leave-one-out
+        and cross-subject tests need two); the folder source is checked at discovery."""
+        if self.data.source != "synthetic":
+            return self
+        for key, study, needed in (
+            ("study1", self.study1, 1),
+            ("study2", self.study2, 2),
+            ("study3", self.study3, 1),
+        ):
+            n = self.data.synthetic.subjects.get(study.protocol, 0)
+            if study.protocol in self.data.protocols and n < needed:
+                raise ValueError(
+                    f"{key} runs on {study.protocol} (data.protocols), which needs at least "
+                    f"{needed} able-bodied subject(s): data.synthetic.subjects.{study.protocol} "
+                    f"is {n}; raise it or drop {study.protocol} from data.protocols"
+                )
+        return self
+
 
 def _format(err: ValidationError) -> str:
     lines = []
     for item in err.errors():
-        key = ".".join(str(p) for p in item["loc"]) or "(top level)"
+        path, msg = [str(p) for p in item["loc"]], item["msg"]
+        # a model validator names the key below its model: "Value error, <key>: <why>"
+        inner = re.match(r"Value error, ([A-Za-z_][\w.]*): (.*)", msg, flags=re.S)
+        if inner:
+            path, msg = [*path, inner.group(1)], inner.group(2)
+        key = ".".join(path) or "(top level)"
         value = item.get("input")
-        shown = "" if isinstance(value, dict) else f" (got {value!r})"
-        lines.append(f"config key {key}: {item['msg']}{shown}")
+        shown = "" if isinstance(value, dict) or inner else f" (got {value!r})"
+        lines.append(f"config key {key}: {msg}{shown}")
     return "invalid configuration:\n  " + "\n  ".join(lines)
 
 

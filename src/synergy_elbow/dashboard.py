@@ -22,6 +22,14 @@ def _mlflow(verb: str, store_uri: str, host: str, port: int) -> list[str]:
     return [sys.executable, "-m", "mlflow", verb, "--backend-store-uri", store_uri, *listen]
 
 
+def runs_url(host: str = HOST, port: int = PORT) -> str:
+    """Where a reviewer opens the dashboard: the experiments in MLflow 3's "Model training"
+    view. Its UI picks the view from this URL parameter (else from the browser's last
+    choice, first "GenAI"), not from an experiment's ``mlflow.experimentKind`` tag, which
+    ``tracking.init_store`` sets anyway for the API and other MLflow versions."""
+    return f"http://{host}:{port}/#/experiments?workflowType=machine_learning"
+
+
 def ui_command(
     store_uri: str, *, host: str = HOST, port: int = PORT, workers: int = 1
 ) -> list[str]:
@@ -53,6 +61,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     else:
         cmd = ui_command(store, host=args.host, port=args.port)
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    if not args.server:
+        print(f"open {runs_url(args.host, args.port)}", flush=True)
     os.execv(cmd[0], cmd)
 
 

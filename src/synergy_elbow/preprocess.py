@@ -170,8 +170,11 @@ def check_recording(
     fs_hz: float,
     max_gap_s: float,
     min_duration_s: float,
+    required: Sequence[str] = (),
 ) -> pd.DataFrame:
     """Validate a raw recording and return a cleaned copy (index reset).
+
+    ``required``: angle columns the recording must have (a missing one fails naming it).
 
     Checks the sample clock, fills NaN gaps of at most ``max_gap_s`` by linear
     interpolation (edges by the nearest value) and rejects longer gaps, all-NaN or constant
@@ -182,6 +185,12 @@ def check_recording(
     cols = angle_columns(samples)
     if not cols:
         raise PreprocessError(f"{source}: no angle column (expected some of {ANGLE_COLUMNS})")
+    missing = [c for c in required if c not in samples.columns]
+    if missing:
+        raise PreprocessError(
+            f"{source}: no column {', '.join(missing)} (it has {', '.join(cols)}; this "
+            f"subject and protocol need {', '.join(required)})"
+        )
     out = samples.reset_index(drop=True).copy()
     time = out[TIME].to_numpy(dtype=float)
     _check_clock(time, source, fs_hz)

@@ -22,6 +22,23 @@ ENV_PREFIX = "SYNERGY_ELBOW_MLFLOW_PREFIX"
 ENV_ENABLED = "SYNERGY_ELBOW_MLFLOW_ENABLED"
 ENV_INVOCATION = "SYNERGY_ELBOW_INVOCATION"
 STAGES = ("data", "preprocess", "synergies", "study1", "study2", "study3")
+# What each experiment holds, shown as its description in the dashboard.
+DESCRIPTIONS = {
+    "data": "Stage data: the synthetic cohort's recordings (or a folder's) and the cohort "
+    "sanity report (SPEC §2-§3).",
+    "preprocess": "Stage preprocess: checks, the 10 Hz Butterworth filter, segmentation and "
+    "the per-target averages of every recording (SPEC §4).",
+    "synergies": "Stage synergies: per-subject kinematic synergies by PCA (SPEC §5).",
+    "study1": "Study 1: the synergy-space LSTM grid, its cross-subject transfer and "
+    "statistics (SPEC §6). Nested runs: one per trained model.",
+    "study2": "Study 2: SAC on the MuJoCo arm, DRL-Data and the CNN-LSTM scenarios A and B "
+    "(SPEC §7).",
+    "study3": "Study 3: P-, G- and G-AVG CNN-LSTMs on 3D reaching, the amputee validation, "
+    "the export, the live path and the closed-loop virtual amputee (SPEC §8).",
+}
+# MLflow 3's UI opens an experiment by its kind: without the tag it guesses "GenAI" and
+# shows the trace onboarding page instead of the runs.
+EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 
 T = TypeVar("T")
 
@@ -83,7 +100,8 @@ def _client():
 
 
 def init_store(stages: Iterable[str] = STAGES) -> None:
-    """Create the store and the experiments, serially (call once before jobs start)."""
+    """Create the store and the experiments, serially (call once before jobs start); every
+    experiment is marked a model-training one and described."""
     if not enabled():
         return
     uri = os.environ[ENV_URI]
@@ -93,9 +111,15 @@ def init_store(stages: Iterable[str] = STAGES) -> None:
     root = artifact_root(uri)
     for stage in stages:
         name = experiment_name(stage)
-        if client.get_experiment_by_name(name) is None:
+        tags = {**EXPERIMENT_TAGS, "mlflow.note.content": DESCRIPTIONS.get(stage, stage)}
+        experiment = client.get_experiment_by_name(name)
+        if experiment is None:
             location = f"{root}/{name}" if root else None
-            client.create_experiment(name, artifact_location=location)
+            client.create_experiment(name, artifact_location=location, tags=tags)
+            continue
+        for key, value in tags.items():
+            if experiment.tags.get(key) != value:
+                client.set_experiment_tag(experiment.experiment_id, key, value)
 
 
 def _flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
@@ -120,7 +144,25 @@ class ChildRun:
     artifacts: Sequence[str | os.PathLike] = ()
 
 
-def _fill_run(client, run_id: str, run_name: str, params, metrics, artifacts, series=None) -> None:
+def process_start_ms() -> int:
+    """When this process (the job) started, in ms since the epoch: from ``/proc`` on Linux,
+    else when this module was imported."""
+    try:
+        with open("/proc/self/stat") as fh:
+            ticks = int(fh.read().rsplit(")", 1)[1].split()[19])  # field 22, starttime
+        with open("/proc/stat") as fh:
+            boot = next(int(line.split()[1]) for line in fh if line.startswith("btime "))
+        return int((boot + ticks / os.sysconf("SC_CLK_TCK")) * 1000)
+    except (OSError, ValueError, IndexError, StopIteration):
+        return _IMPORTED_MS
+
+
+_IMPORTED_MS = int(time.time() * 1000)
+
+
+def _fill_run(
+    client, run_id: str, run_name: str, params, metrics, artifacts, series=None, status="FINISHED"
+) -> None:
     from mlflow.entities import Metric, Param, RunTag
 
     now = int(time.time() * 1000)
@@ -140,7 +182,8 @@ def _fill_run(client, run_id: str, run_name: str, params, metrics, artifacts, se
         )
     for path in artifacts:
         client.log_artifact(run_id, str(path))
-    _retry(lambda: client.set_terminated(run_id, "FINISHED"), "set_terminated")
+    end = int(time.time() * 1000)
+    _retry(lambda: client.set_terminated(run_id, status, end_time=end), "set_terminated")
 
 
 def log_run(
@@ -168,8 +211,11 @@ def log_run(
     tags = {"rule": rule, "stage": stage, "invocation": os.environ.get(ENV_INVOCATION, "")}
     tags.update({f"wildcard.{k}": str(v) for k, v in wildcards.items()})
     run_name = "-".join([rule, *(str(v) for v in wildcards.values())])
+    start = process_start_ms()
     run = _retry(
-        lambda: client.create_run(experiment.experiment_id, run_name=run_name, tags=tags),
+        lambda: client.create_run(
+            experiment.experiment_id, run_name=run_name, tags=tags, start_time=start
+        ),
         "create_run",
     )
     run_id = run.info.run_id
@@ -187,3 +233,63 @@ def log_run(
         )
     _fill_run(client, run_id, run_name, params, metrics, artifacts, series)
     return run_id
+
+
+def log_failure(
+    *, stage: str, rule: str, wildcards: Mapping[str, Any] | None, error: BaseException
+) -> str | None:
+    """Record a failed job as a FAILED run: the error as the ``error`` tag and the
+    traceback as an artifact, the job's real start and end times (never raises: the job's
+    own error is the one that matters)."""
+    if not enabled():
+        return None
+    import tempfile
+    import traceback
+
+    try:
+        client = _client()
+        experiment = client.get_experiment_by_name(experiment_name(stage))
+        if experiment is None:
+            init_store([stage])
+            experiment = client.get_experiment_by_name(experiment_name(stage))
+        wildcards = dict(wildcards or {})
+        message = f"{type(error).__name__}: {error}"
+        tags = {
+            "rule": rule,
+            "stage": stage,
+            "invocation": os.environ.get(ENV_INVOCATION, ""),
+            "error": message[:5000],
+            **{f"wildcard.{k}": str(v) for k, v in wildcards.items()},
+        }
+        run_name = "-".join([rule, *(str(v) for v in wildcards.values())])
+        run = _retry(
+            lambda: client.create_run(
+                experiment.experiment_id,
+                run_name=run_name,
+                tags=tags,
+                start_time=process_start_ms(),
+            ),
+            "create_run",
+        )
+        with tempfile.TemporaryDirectory() as tmp:
+            text = "".join(traceback.format_exception(error))
+            path = Path(tmp) / "error.txt"
+            path.write_text(text)
+            _fill_run(client, run.info.run_id, run_name, {}, {}, [path], status="FAILED")
+        return run.info.run_id
+    except Exception as err:  # the dashboard is a mirror: never mask the job's error
+        log.warning("MLflow: could not record the failure of %s (%s)", rule, err)
+        return None
+
+
+def run_script(main: Callable[[Any], None], smk: Any) -> None:
+    """Run a rule script's ``main(snakemake)``; a failure is mirrored as a FAILED run (stage
+    from the rule's log path ``results/logs/<stage>/...``) and then raised as it was."""
+    try:
+        main(smk)
+    except BaseException as err:
+        parts = Path(smk.log[0]).parts if smk.log else ()
+        stage = parts[parts.index("logs") + 1] if "logs" in parts[:-1] else "data"
+        wildcards = {k: v for k, v in smk.wildcards.items()}
+        log_failure(stage=stage, rule=smk.rule, wildcards=wildcards, error=err)
+        raise

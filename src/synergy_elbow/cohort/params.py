@@ -4,11 +4,12 @@ Every modelling knob is a field here with its unit; ``docs/cohort.md`` gives the
 the reason for each default.
 """
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 Protocol = Literal["P1", "P2", "P3"]
+Count = Annotated[int, Field(ge=0)]  # a number of subjects
 Range = tuple[float, float]
 
 SESSIONS: dict[str, tuple[str, ...]] = {"P1": ("d1", "d2"), "P2": ("s1", "s2"), "P3": ("s1",)}
@@ -25,10 +26,10 @@ class CohortConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     # --- cohort -------------------------------------------------------------------------
-    subjects: dict[Protocol, int] = _f(
+    subjects: dict[Protocol, Count] = _f(
         {"P1": 14, "P2": 6, "P3": 6}, "able-bodied subjects per protocol (count)"
     )
-    amputees: dict[Protocol, int] = _f(
+    amputees: dict[Protocol, Count] = _f(
         {"P1": 0, "P2": 0, "P3": 1}, "transhumeral amputees per protocol (count), ids A01..."
     )
     fs_hz: float = _f(120.0, "sampling rate of the recordings, Hz (SPEC §2)")

@@ -125,6 +125,26 @@ def read_meta(path: str | os.PathLike) -> dict[str, Any]:
         raise fail(path, f"invalid JSON: {err.msg}", err.lineno) from err
 
 
+def check_sidecar_rate(
+    meta: dict[str, Any], *, meta_path: str | os.PathLike, source: str, data_rate_hz: float
+) -> None:
+    """A sidecar's ``fs_hz`` must agree with the rate of the recording's own time stamps
+    (within 0.5 %): otherwise one of them is wrong, and which is unknown."""
+    stated = meta.get("fs_hz")
+    if stated is None:
+        return
+    try:
+        stated = float(stated)
+    except (TypeError, ValueError):
+        raise fail(meta_path, f"fs_hz {stated!r} is not a number") from None
+    if not abs(stated - data_rate_hz) <= 0.005 * data_rate_hz:
+        raise fail(
+            meta_path,
+            f"fs_hz is {stated:g} Hz, but the time stamps of {source} are at "
+            f"{data_rate_hz:g} Hz; correct the sidecar or the recording",
+        )
+
+
 def check_plain_rate(path: str | os.PathLike, samples: pd.DataFrame, fs_hz: float) -> None:
     """The plain CSV is documented at the pipeline rate: check ``time_s`` against ``fs_hz``."""
     dt = np.diff(samples["time_s"].to_numpy())
