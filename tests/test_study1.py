@@ -126,7 +126,8 @@ def test_score_is_zero_error_and_unit_r_for_a_perfect_prediction():
     s = score(actual, actual)
     assert s["rmse_deg.mean"] == 0 and s["r.el_x"] == pytest.approx(1)
     shifted = score(actual, actual + [2.0, 4.0])
-    assert shifted["rmse_deg.el_x"] == pytest.approx(2) and shifted["rmse_deg.mean"] == 3
+    assert shifted["rmse_deg.el_x"] == pytest.approx(2)
+    assert shifted["rmse_deg.mean"] == pytest.approx(np.sqrt((2**2 + 4**2) / 2))  # the source's
     assert shifted["r.el_y"] == pytest.approx(1)  # r ignores offsets, RMSE does not
     tidy = tidy_scores(s, subject="S01")
     assert set(tidy["metric"]) == {"rmse_deg", "r"} and set(tidy["dof"]) == {"el_x", "el_y", "mean"}

@@ -344,32 +344,54 @@ def test_changed_recording_reruns_only_its_subject(ran):
     assert planned(ran) == {}
 
 
-def rerun_for(workdir: Path, path: Path) -> set[str]:
-    """Rules a dry run would re-run because ``path`` (one of their inputs) changed."""
+def rerun_reasons(workdir: Path) -> dict[str, set[str]]:
+    """Why a dry run would re-run each rule's jobs, by rule."""
     text = snakemake(workdir, "-n").stdout
-    jobs = re.findall(r"^rule (\w+):\n((?:    .*\n)+)", text, flags=re.M)
-    return {rule for rule, body in jobs if re.search(rf"reason:.*{re.escape(str(path))}", body)}
+    reasons: dict[str, set[str]] = {}
+    for rule, body in re.findall(r"^rule (\w+):\n((?:    .*\n)+)", text, flags=re.M):
+        found = re.search(r"^    reason: (.*)$", body, flags=re.M)
+        reasons.setdefault(rule, set()).add(found.group(1) if found else "")
+    reasons.pop("all", None)
+    return reasons
+
+
+def code_inputs(workdir: Path, package: Path) -> dict[str, set[Path]]:
+    """The package sources each rule's jobs really have as inputs (Snakemake's own view)."""
+    text = snakemake(workdir, "--detailed-summary").stdout
+    out: dict[str, set[Path]] = {}
+    for line in text.splitlines()[1:]:
+        fields = line.split("\t")
+        if len(fields) > 4:
+            files = {Path(f) for f in fields[4].split(",") if f.startswith(str(package))}
+            out.setdefault(fields[2], set()).update(files)
+    return out
 
 
 def test_a_deep_module_change_reruns_exactly_the_rules_that_import_it(ran):
     """realtime/protocol.py is three imports deep (script -> studies.study3.live ->
-    realtime.simulate -> realtime.protocol): a change re-runs every rule whose script
-    reaches it, directly or not, and no other."""
+    realtime.simulate -> realtime.protocol). Every rule's code inputs are its script's
+    import closure, as Snakemake sees them; a change to the module re-runs every rule whose
+    script reaches it, and any other job only because an input it reads was re-made."""
     package = ROOT / "src" / "synergy_elbow"
+    scripts = rule_scripts()
+    inputs = code_inputs(ran, package)
+    for rule, files in inputs.items():
+        assert files == set(import_closure(scripts[rule], package)), rule
     module = package / "realtime" / "protocol.py"
-    importers = {
-        rule
-        for rule, script in rule_scripts().items()
-        if module.resolve() in import_closure(script, package)
-    }
-    assert {"live_study3", "closed_loop_study3"} <= importers
+    importers = {r for r, files in inputs.items() if module.resolve() in files}
+    assert {"live_study3", "closed_loop_study3", "export_study3"} <= importers
     assert not {"train_study1", "preprocess_recording"} & importers
     original = module.read_bytes()
     module.write_bytes(original + b"\n# a changed line\n")
     try:
-        assert rerun_for(ran, module) == importers
+        reasons = rerun_reasons(ran)
     finally:
         module.write_bytes(original)
+    assert importers <= set(reasons)
+    for rule, why in reasons.items():
+        direct = {r for r in why if str(module) in r}
+        assert not direct or rule in importers, rule
+        assert direct or all(r.startswith("Input files updated by another job") for r in why), rule
     assert planned(ran) == {}
 
 

@@ -3,6 +3,7 @@
 import logging
 
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study1.data import methodologies
 from synergy_elbow.studies.study1.evaluate import cross_subject, test_set
 from synergy_elbow.tables import read_table, write_table, write_text
@@ -41,7 +42,7 @@ def main(smk) -> None:
         inputs=[p for s in subjects for p in (*files[s], inp[f"test_{s}"])],
     )
     write_text(table.to_csv(index=False), smk.output.csv)
-    rmse = table[(table["metric"] == "rmse_deg") & (table["dof"] == "mean")]
+    rmse = mean_rmse_rows(table)
     metrics = {
         f"rmse_deg.{m}.I{i}": float(g["value"].mean())
         for (m, i), g in rmse.groupby(["methodology", "inputs"])

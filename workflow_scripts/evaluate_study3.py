@@ -1,6 +1,7 @@
 """Rule evaluate_study3: every model on every able-bodied subject, fingertip tracking (SPEC §8)."""
 
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study3.evaluate import evaluate_all, load_subject
 from synergy_elbow.studies.study3.figures import (
     plot_accuracy,
@@ -35,7 +36,7 @@ def main(smk) -> None:
     plot_pmodel_boxes(tables["metrics"], smk.output.boxes)
     plot_accuracy(tables["metrics"], smk.output.accuracy)
     plot_fingertip(tables["paths"], smk.output.fingertip_figure, subject=trace)
-    rmse = tables["metrics"].query("metric == 'rmse_deg' and dof == 'mean'")
+    rmse = mean_rmse_rows(tables["metrics"])
     means = rmse.groupby(["model", "inputs"])["value"].mean()
     log_run(
         stage="study3",

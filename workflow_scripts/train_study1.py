@@ -3,6 +3,7 @@
 from pathlib import Path
 
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study1.data import methodologies
 from synergy_elbow.studies.study1.figures import plot_rmse_bars
 from synergy_elbow.studies.study1.names import model_name
@@ -79,7 +80,7 @@ def main(smk) -> None:
                 artifacts=[paths[name]],
             )
         )
-    mean = metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
+    mean = mean_rmse_rows(metrics)
     log_run(
         stage="study1",
         rule="train_study1",

@@ -3,6 +3,7 @@
 import logging
 
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.seeding import model_seed
 from synergy_elbow.studies.study2.evaluate import evaluate_fitted
 from synergy_elbow.studies.study2.names import parse_model
@@ -45,7 +46,7 @@ def main(smk) -> None:
             tables[key], getattr(smk.output, key), schema, config=cfg, inputs=list(inp.test)
         )
     metrics, result = tables["metrics"], fitted.result
-    mean = metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
+    mean = mean_rmse_rows(metrics)
     log_run(
         stage="study2",
         rule="train_study2",

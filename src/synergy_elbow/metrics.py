@@ -1,4 +1,10 @@
-"""Scores shared by every study: RMSE and Pearson r per elbow DOF, tidy rows, bands."""
+"""Scores shared by every study: RMSE and Pearson r per elbow DOF, tidy rows, bands.
+
+The ``mean`` RMSE is the source's: scikit-learn's ``mean_squared_error`` averaged over the
+two elbow outputs, then the square root, √((MSE(el_x) + MSE(el_y)) / 2). It is never below
+the mean of the two per-DOF RMSEs (equal only when they are equal); those stay in the tidy
+tables as the ``el_x`` and ``el_y`` rows.
+"""
 
 from collections.abc import Mapping
 
@@ -12,15 +18,23 @@ FloatArray = NDArray[np.float64]
 
 
 def score(actual_deg: FloatArray, predicted_deg: FloatArray) -> dict[str, float]:
-    """RMSE (deg) per elbow DOF and averaged, and Pearson r per DOF (numpy corrcoef)."""
+    """RMSE (deg) per elbow DOF and over both (the source's √ of the mean MSE), and Pearson
+    r per DOF (numpy corrcoef)."""
     actual = np.asarray(actual_deg, float)
     predicted = np.asarray(predicted_deg, float)
     out: dict[str, float] = {}
+    mse = []
     for i, dof in enumerate(ELBOW):
-        out[f"rmse_deg.{dof}"] = float(np.sqrt(np.mean((actual[:, i] - predicted[:, i]) ** 2)))
+        mse.append(float(np.mean((actual[:, i] - predicted[:, i]) ** 2)))
+        out[f"rmse_deg.{dof}"] = float(np.sqrt(mse[-1]))
         out[f"r.{dof}"] = float(np.corrcoef(actual[:, i], predicted[:, i])[0, 1])
-    out["rmse_deg.mean"] = float(np.mean([out[f"rmse_deg.{d}"] for d in ELBOW]))
+    out["rmse_deg.mean"] = float(np.sqrt(np.mean(mse)))
     return out
+
+
+def mean_rmse_rows(table: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a tidy scores table that hold the RMSE over both DOFs."""
+    return table[(table["metric"] == "rmse_deg") & (table["dof"] == "mean")]
 
 
 def tidy_scores(scores: Mapping[str, float], **keys: object) -> pd.DataFrame:

@@ -7,17 +7,14 @@ import pandas as pd
 
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
+from synergy_elbow.metrics import mean_rmse_rows
 
 COLORS = {"synergy2": "tab:blue", "synergy1": "tab:orange", "direct": "tab:green"}
 
 
-def _mean_rmse(table: pd.DataFrame) -> pd.DataFrame:
-    return table[(table["metric"] == "rmse_deg") & (table["dof"] == "mean")]
-
-
 def plot_rmse_bars(metrics: pd.DataFrame, path: str | Path, *, subject: str) -> Path:
     """Mean elbow RMSE (deg) of all scenarios of one subject: inputs x depth x methodology."""
-    rmse = _mean_rmse(metrics)
+    rmse = mean_rmse_rows(metrics)
     methods = list(dict.fromkeys(rmse["methodology"]))
     scenarios = rmse[["inputs", "layers"]].drop_duplicates().sort_values(["inputs", "layers"])
     fig = new_figure(max(6.0, 0.55 * len(scenarios)), 3.6)
@@ -77,7 +74,7 @@ def plot_traces(
 
 def plot_cross_subject(cross: pd.DataFrame, path: str | Path) -> Path:
     """Box plots of the cross-subject RMSE per methodology, one panel per input set."""
-    rmse = _mean_rmse(cross)
+    rmse = mean_rmse_rows(cross)
     inputs = sorted(rmse["inputs"].unique(), reverse=True)
     fig = new_figure(4.0 * len(inputs), 3.6)
     axes = fig.subplots(1, len(inputs), squeeze=False)[0]

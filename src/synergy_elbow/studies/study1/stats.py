@@ -4,7 +4,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
-from synergy_elbow.metrics import correlation_band
+from synergy_elbow.metrics import correlation_band, mean_rmse_rows
 from synergy_elbow.stats import compare_groups, format_anova_markdown
 from synergy_elbow.studies.study1.names import PARTS, PERSONALISED_TABLES, cross_tables
 from synergy_elbow.tables import to_markdown
@@ -31,10 +31,6 @@ SOURCE = {
 }
 
 
-def _rmse(table: pd.DataFrame) -> pd.DataFrame:
-    return table[(table["metric"] == "rmse_deg") & (table["dof"] == "mean")]
-
-
 def correlation_table(metrics: pd.DataFrame, *, layers: int, inputs: int) -> pd.DataFrame:
     """Table 2.3: Pearson r per subject, methodology and elbow DOF, with its SPEC band."""
     part = metrics[
@@ -56,12 +52,12 @@ def comparisons(
 ) -> dict[str, dict[str, pd.DataFrame]]:
     """ANOVA/Tukey of the personalised models and of each cross-subject input set."""
     sets = {}
-    personal = _rmse(metrics)
+    personal = mean_rmse_rows(metrics)
     personal = personal[(personal["layers"] == layers) & (personal["inputs"] == inputs)]
     sets[f"personalised_{inputs}"] = compare_groups(
         personal, group="methodology", value="value", alpha=alpha
     )
-    transfer = _rmse(cross)
+    transfer = mean_rmse_rows(cross)
     for n in cross_inputs:
         part = transfer[transfer["inputs"] == n]
         sets[f"cross_{n}"] = compare_groups(part, group="methodology", value="value", alpha=alpha)

@@ -10,6 +10,7 @@ import pandas as pd
 
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
+from synergy_elbow.metrics import mean_rmse_rows
 
 COLORS = {"DRL": "tab:red", "HumanAvg": "tab:blue", "Sparse": "tab:gray", "Hybrid": "tab:green"}
 LABELS = {
@@ -181,7 +182,7 @@ def plot_reach_polar(
 
 def plot_scenario_b_boxes(metrics: pd.DataFrame, path: str | Path) -> Path:
     """Fig 3.10: cross-subject RMSE of Human-Sparse and Hybrid models, per model subject."""
-    rmse = metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
+    rmse = mean_rmse_rows(metrics)
     rmse = rmse[rmse["scenario"] == "B"]
     subjects = sorted(rmse["model_subject"].unique())
     fig = new_figure(max(5.0, 1.0 * len(subjects) + 2), 3.6)

@@ -5,6 +5,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.stats import Result, compare_groups, format_anova_markdown
 from synergy_elbow.tables import to_markdown
 
@@ -19,10 +20,6 @@ SOURCE = {
     "improvement_pct": (1.2, 18.5),
 }
 COMPARISONS = {"scenario_a": ("DRL", "HumanAvg"), "scenario_b": ("Sparse", "Hybrid")}
-
-
-def _rmse(metrics: pd.DataFrame) -> pd.DataFrame:
-    return metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
 
 
 def scenario_a_table(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -49,7 +46,7 @@ def reach_table(reach: pd.DataFrame) -> pd.DataFrame:
 
 def table_3_1(metrics: pd.DataFrame) -> pd.DataFrame:
     """Table 3.1: per model subject, mean cross-subject RMSE of Sparse and Hybrid, % better."""
-    part = _rmse(metrics[metrics["scenario"] == "B"])
+    part = mean_rmse_rows(metrics[metrics["scenario"] == "B"])
     wide = part.pivot_table(index="model_subject", columns="kind", values="value", aggfunc="mean")
     wide = wide.reindex(columns=["Sparse", "Hybrid"])
     wide["improvement_pct"] = 100 * (wide["Sparse"] - wide["Hybrid"]) / wide["Sparse"]
@@ -63,7 +60,7 @@ def comparisons(metrics: pd.DataFrame, *, alpha: float) -> dict[str, Result | st
     subjects, Sparse vs Hybrid over every (model, test subject) pair. Too few observations
     give the reason as a string instead of a result."""
     out: dict[str, Result | str] = {}
-    rmse = _rmse(metrics)
+    rmse = mean_rmse_rows(metrics)
     for name, kinds in COMPARISONS.items():
         # compare_groups orders the groups by first appearance: the baseline first
         part = pd.concat([rmse[rmse["kind"] == kind] for kind in kinds])
@@ -114,7 +111,7 @@ def summary_markdown(
     r = reach_table(reach)
     r_all = r[r["target"] == 0]
     t31 = table_3_1(metrics)
-    rmse_b = _rmse(metrics[metrics["scenario"] == "B"])
+    rmse_b = mean_rmse_rows(metrics[metrics["scenario"] == "B"])
     sim = similarity.groupby("subject")["r"].mean()
     humans = sim.drop("DRL", errors="ignore")
     frames = {"a": (a, "rmse_deg_mean"), "reach": (r_all, "reach_error_cm"), "b": (rmse_b, "value")}

@@ -9,6 +9,7 @@ import pandas as pd
 
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study3.names import MODEL_LABELS
 
 COLORS = {"3dof": "tab:blue", "6dof": "tab:orange"}
@@ -47,13 +48,9 @@ def plot_traces(
     return save_figure(fig, path)
 
 
-def _mean_rmse(metrics: pd.DataFrame) -> pd.DataFrame:
-    return metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
-
-
 def plot_pmodel_boxes(metrics: pd.DataFrame, path: str | Path) -> Path:
     """Per-subject P-Model RMSE, 3DOF against 6DOF (Fig 4.5), subjects as dots."""
-    rmse = _mean_rmse(metrics[metrics["model"] == "p"])
+    rmse = mean_rmse_rows(metrics[metrics["model"] == "p"])
     inputs = sorted(rmse["inputs"].unique())
     values = [rmse.loc[rmse["inputs"] == i, "value"].to_numpy() for i in inputs]
     fig = new_figure(4.0, 3.6)
@@ -77,7 +74,7 @@ def plot_accuracy(metrics: pd.DataFrame, path: str | Path) -> Path:
     width = 0.8 / len(labels)
     x = np.arange(len(subjects))
     r = table[table["metric"] == "r"].groupby(["label", "test_subject"])["value"].mean()
-    rmse = _mean_rmse(table).groupby(["label", "test_subject"])["value"].mean()
+    rmse = mean_rmse_rows(table).groupby(["label", "test_subject"])["value"].mean()
     for k, label in enumerate(labels):
         offset = x + (k - (len(labels) - 1) / 2) * width
         axes[0].bar(offset, [rmse.get((label, s), np.nan) for s in subjects], width, label=label)

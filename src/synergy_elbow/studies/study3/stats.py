@@ -6,6 +6,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study3.names import MODEL_LABELS
 from synergy_elbow.tables import to_markdown
 
@@ -20,14 +21,10 @@ SOURCE = {
 }
 
 
-def _mean_rmse(metrics: pd.DataFrame) -> pd.DataFrame:
-    return metrics[(metrics["metric"] == "rmse_deg") & (metrics["dof"] == "mean")]
-
-
 def table_4_1(metrics: pd.DataFrame, *, low: str = "3dof", high: str = "6dof") -> pd.DataFrame:
     """Per subject the P-Model RMSE with both input sets and the % improvement of ``high``
     over ``low``; a last row ``mean`` over subjects."""
-    p = _mean_rmse(metrics[metrics["model"] == "p"])
+    p = mean_rmse_rows(metrics[metrics["model"] == "p"])
     wide = p.pivot_table(index="test_subject", columns="inputs", values="value")
     out = pd.DataFrame(
         {
@@ -47,7 +44,7 @@ def table_4_1(metrics: pd.DataFrame, *, low: str = "3dof", high: str = "6dof") -
 def training_table(training: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
     """Per model kind and input set: data size, epochs, wall time (P-Models: mean over
     subjects) beside the mean RMSE and r over every test subject."""
-    rmse = _mean_rmse(metrics).groupby(["model", "inputs"])["value"].mean().rename("rmse_deg")
+    rmse = mean_rmse_rows(metrics).groupby(["model", "inputs"])["value"].mean().rename("rmse_deg")
     r = metrics[metrics["metric"] == "r"].groupby(["model", "inputs"])["value"].mean()
     facts = ["n_movements", "n_windows", "epochs", "train_s", "n_parameters"]
     cost = training.groupby(["model", "inputs"])[facts].mean()
