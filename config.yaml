@@ -98,6 +98,8 @@ data:
     drift_deg_per_sqrt_min: 1.5
     # knot spacing of the smooth drift, s
     drift_knot_s: 1.0
+    # the protocol's targets are virtual and touched by the avatar the suit drives: the subject steers the avatar, so the drift is compensated in proportion to the reach
+    avatar_feedback: {"P1": false, "P2": false, "P3": true}
     # amputee: factor on swivel and endpoint trial variability (-)
     amputee_variability_factor: 2.0
     # side of the square table grid, m

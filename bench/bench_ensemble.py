@@ -20,8 +20,8 @@ from types import SimpleNamespace
 
 import torch
 import yaml
-from bench_realtime import cpu_model
 from bench_realtime_forward import timed
+from common import cpu_model
 
 from synergy_elbow.config import validate_config
 from synergy_elbow.realtime.export import export_ensemble, export_torchscript, load_realtime

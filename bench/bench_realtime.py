@@ -34,6 +34,7 @@ import pandas as pd
 import psutil
 import torch
 from bench_realtime_forward import timed
+from common import cpu_model
 
 from synergy_elbow.models import ModelSpec, build_model
 from synergy_elbow.realtime.export import (
@@ -234,17 +235,6 @@ def run(args: argparse.Namespace, folder: Path, variant: str) -> dict:
             "torch": torch.__version__,
         },
     }
-
-
-def cpu_model() -> str:
-    """The CPU's model name (/proc/cpuinfo), or what platform knows."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> None:

@@ -1,5 +1,6 @@
 """Shared by the workflow benchmarks: one timed snakemake run of the default config."""
 
+import platform
 import subprocess
 import sys
 import time
@@ -28,3 +29,14 @@ def timed_snakemake(workdir: Path, cores: int, *targets: str) -> float:
     start = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=workdir, capture_output=True)
     return time.perf_counter() - start
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), or what platform knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()

@@ -10,6 +10,7 @@ from pydantic import ValidationError
 from synergy_elbow.angles import ARM_ANGLES, HEAD
 from synergy_elbow.cohort import SESSIONS, CohortConfig, generate_recording, subject_ids
 from synergy_elbow.kinematics import ArmSegments, fingertip
+from synergy_elbow.targets import segments_of
 
 CFG = CohortConfig()
 CLEAN = CohortConfig(sensor_noise_deg=(0.0, 0.0), drift_deg_per_sqrt_min=0.0)
@@ -197,3 +198,30 @@ def test_sensor_noise_and_drift_are_bounded() -> None:
     low, high = CFG.sensor_noise_deg
     assert 0.8 * low < white < 1.2 * high
     assert 0.1 < err.abs().to_numpy().max() < 25.0
+
+
+def _avatar_misses_cm(cfg: CohortConfig, subject: str) -> np.ndarray:
+    """Per movement, how far the fingertip of the recorded angles passes from its target
+    (cm): what the avatar that the suit drives would do in the virtual workspace."""
+    rec = generate_recording("P3", subject, "s1", cfg=cfg, seed=11)
+    arm = segments_of(rec.meta)  # with the shoulder's place in the thorax
+    tip = fingertip({c: rec.samples[c].to_numpy() for c in ARM_ANGLES}, arm)
+    time_s = rec.samples["time_s"].to_numpy()
+    misses = []
+    starts = rec.events["cue_on_s"].to_numpy()
+    ends = np.append(starts[1:], time_s[-1])  # P3 cues end on contact: up to the next one
+    for cue, end in zip(rec.events.itertuples(), ends, strict=True):
+        window = (time_s >= cue.cue_on_s) & (time_s < end)
+        target = np.asarray(rec.meta["targets"][str(cue.target)])
+        misses.append(100 * np.linalg.norm(tip[window] - target, axis=1).min())
+    return np.asarray(misses)
+
+
+def test_p3_avatar_reaches_the_virtual_targets_despite_the_drift():
+    """P3 is a virtual workspace: the subject touches each target with the avatar the suit
+    drives, so the recorded angles reach it at contact; with the drift left uncompensated
+    (a real target, a real arm) the same recording misses by the drift."""
+    with_feedback = _avatar_misses_cm(CFG, "S02")
+    blind = _avatar_misses_cm(CFG.model_copy(update={"avatar_feedback": {"P3": False}}), "S02")
+    assert with_feedback.max() < 2.5
+    assert blind.max() > with_feedback.max() + 1.0

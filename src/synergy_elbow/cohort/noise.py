@@ -34,8 +34,10 @@ def sensor_errors(
     deg_per_sqrt_min: float,
     knot_s: float,
     rng: np.random.Generator,
-) -> FloatArray:
-    """White noise of SD ``white_deg`` plus drift, shape (N, n_channels), deg."""
+    parts: bool = False,
+) -> FloatArray | tuple[FloatArray, FloatArray]:
+    """White noise of SD ``white_deg`` plus drift, shape (N, n_channels), deg; with
+    ``parts`` the two separately, ``(white, drift)``."""
     white = white_deg * rng.standard_normal((len(time_s), n_channels))
     slow = drift(time_s, n_channels, deg_per_sqrt_min=deg_per_sqrt_min, knot_s=knot_s, rng=rng)
-    return white + slow
+    return (white, slow) if parts else white + slow

@@ -121,6 +121,11 @@ class CohortConfig(BaseModel):
     )
     drift_deg_per_sqrt_min: float = _f(1.5, "random-walk drift of each angle, deg/sqrt(min)")
     drift_knot_s: float = _f(1.0, "knot spacing of the smooth drift, s")
+    avatar_feedback: dict[Protocol, bool] = _f(
+        {"P1": False, "P2": False, "P3": True},
+        "the protocol's targets are virtual and touched by the avatar the suit drives: the "
+        "subject steers the avatar, so the drift is compensated in proportion to the reach",
+    )
     amputee_variability_factor: float = _f(
         2.0, "amputee: factor on swivel and endpoint trial variability (-)"
     )

@@ -162,14 +162,21 @@ def generate_recording(
         angles.update({name: head[:, j] for j, name in enumerate(HEAD)})
         columns += list(HEAD)
     white = float(rng.uniform(*cfg.sensor_noise_deg))
-    errors = sensor_errors(
+    noise, slow = sensor_errors(
         time_s,
         len(columns),
         white_deg=white,
         deg_per_sqrt_min=cfg.drift_deg_per_sqrt_min,
         knot_s=cfg.drift_knot_s,
         rng=rng,
+        parts=True,
     )
+    if cfg.avatar_feedback.get(protocol, False):
+        # The subject sees the avatar (the suit's angles, drift included) and touches the
+        # virtual target with it: the real arm takes up the drift as the reach closes in,
+        # so the recorded angles at contact are those of the avatar on the target.
+        slow = slow * (1.0 - weight)[:, None]
+    errors = noise + slow
     data = {"time_s": time_s} | {c: angles[c] + errors[:, j] for j, c in enumerate(columns)}
     if traits.amputee:
         data = {k: v for k, v in data.items() if k not in ELBOW}
