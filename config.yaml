@@ -266,8 +266,10 @@ study1:
     layers: 2
     # input sets transferred (SPEC §6: best 6, worst 2)
     inputs: [6, 2]
-    # degrees of direct estimation from the model subject's elbow scaling (an amputee has none of their own) or the test subject's
+    # degrees of direct estimation from the model subject's elbow scaling (an amputee has none of their own) or the test subject's (protocol test only)
     direct_scaling: "model"
+    # whose synergy matrix, mean and scaling reconstruct the elbow: test = the test subject's own (the source's protocol; an amputee has none), model = the model subject's, generic = pooled over the other subjects (both amputee-feasible)
+    protocols: ["test", "model", "generic"]
   # subject of the trace figure (Fig 2.7); null = the first
   trace_subject: null
   # significance level of ANOVA/Tukey

@@ -6,7 +6,9 @@ S1 = config["study1"]
 S1_SUBJECTS = elbow_subjects(S1["protocol"]) if S1["protocol"] in PROTOCOLS else []
 S1_TRACE = S1["trace_subject"] or (S1_SUBJECTS[0] if S1_SUBJECTS else "none")
 S1_MODELS = names1.model_names(S1["methodologies"], S1["layers"], S1["inputs"])
-S1_TABLES = names1.table_names(S1["cross_subject"]["inputs"])
+S1_TABLES = names1.table_names(
+    S1["cross_subject"]["inputs"], S1["cross_subject"]["protocols"]
+)
 S1_TRAIN_CFG = {
     **{k: S1[k] for k in ("methodologies", "layers", "inputs", "window", "train_on")},
     **{k: S1[k] for k in ("lstm", "training")},

@@ -224,3 +224,30 @@ def test_grid_logs_progress_and_keeps_traces_of_a_reduced_grid(data, tmp_path, c
     traced = out["predictions"][["layers", "inputs"]].drop_duplicates()
     assert traced.to_numpy().tolist() == [[1, 2]]
     assert out["predictions"]["methodology"].nunique() == 3
+
+
+def test_generic_space_pools_the_other_subjects_only():
+    from synergy_elbow.studies.study1.evaluate import TestSet, generic_space
+
+    def subject(name, w, centre, extra_component=False):
+        rows = [
+            {"variant": "syn2", "dof": d, "component": c, "weight": w * (c + 1), "mean": w}
+            for c in ([0, 1] if extra_component else [0])
+            for d in ("el_x", "el_y")
+        ]
+        scaling = pd.DataFrame(
+            {"column": ["el_x", "el_y"], "center_deg": [centre, 2 * centre], "half_range_deg": 1.0}
+        )
+        return TestSet(name, {}, np.empty((0, 2)), pd.DataFrame(rows), scaling)
+
+    tests = [
+        subject("S01", 100.0, 50.0, True),
+        subject("S02", 1.0, 10.0, True),
+        subject("S03", 3.0, 20.0),
+    ]
+    weights, scaling = generic_space(tests, "S01")
+    assert set(weights["component"]) == {0}  # S03 has no component 1
+    assert weights["weight"].tolist() == [2.0, 2.0] and weights["mean"].tolist() == [2.0, 2.0]
+    assert scaling.set_index("column")["center_deg"].to_dict() == {"el_x": 15.0, "el_y": 30.0}
+    with pytest.raises(ValueError, match="no subject besides S01"):
+        generic_space(tests[:1], "S01")

@@ -179,6 +179,13 @@ def test_study1_tables_and_summary(ran):
     assert anova.loc[0, "df"] == 2 and anova.loc[1, "df"] == 3 * 4 - 3
     summary = (ran / "results/study1/summary.md").read_text()
     assert "synthetic" in summary and "11.01" in summary
+    # the amputee-feasible protocols beside the source's, with their verdicts
+    assert set(cross["protocol"]) == {"test", "model", "generic"}
+    for protocol in ("model", "generic"):
+        feasible = pd.read_csv(ran / f"results/study1/tables/table_2_7_{protocol}.csv")
+        assert list(feasible["source"]) == ["between", "within", "total"]
+    assert "as an amputee could have it" in summary
+    assert summary.count("survives") + summary.count("changes") >= 4
 
 
 def test_study2_drl_data_models_and_summary(ran):

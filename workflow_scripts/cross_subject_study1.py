@@ -33,6 +33,7 @@ def main(smk) -> None:
         files,
         methodologies(cfg["methodologies"]),
         direct_scaling=cfg["cross_subject"]["direct_scaling"],
+        protocols=cfg["cross_subject"]["protocols"],
     )
     write_table(
         table,
@@ -45,7 +46,7 @@ def main(smk) -> None:
     rmse = mean_rmse_rows(table)
     metrics = {
         f"rmse_deg.{m}.I{i}": float(g["value"].mean())
-        for (m, i), g in rmse.groupby(["methodology", "inputs"])
+        for (m, i), g in rmse[rmse["protocol"] == "test"].groupby(["methodology", "inputs"])
     }
     log_run(stage="study1", rule="cross_subject_study1", params=cfg, metrics=metrics)
 

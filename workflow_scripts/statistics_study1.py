@@ -28,9 +28,13 @@ def main(smk) -> None:
         inputs=inputs,
         cross_inputs=cfg["cross_subject"]["inputs"],
         alpha=cfg["alpha"],
+        protocols=cfg["cross_subject"]["protocols"],
     )
-    tables = numbered_tables(corr, sets, inputs=inputs, cross_inputs=cfg["cross_subject"]["inputs"])
-    schemas = table_schemas(cfg["cross_subject"]["inputs"])
+    cs = cfg["cross_subject"]
+    tables = numbered_tables(
+        corr, sets, inputs=inputs, cross_inputs=cs["inputs"], protocols=cs["protocols"]
+    )
+    schemas = table_schemas(cs["inputs"], cs["protocols"])
     for name, table in tables.items():
         write_table(table, smk.output[f"table_{name}"], schemas[name], config=cfg)
         write_text(table.to_csv(index=False), smk.output[f"csv_{name}"])

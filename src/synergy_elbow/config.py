@@ -192,8 +192,21 @@ class CrossSubjectConfig(_Strict):
     direct_scaling: Literal["model", "test_subject"] = Field(
         "model",
         description="degrees of direct estimation from the model subject's elbow scaling "
-        "(an amputee has none of their own) or the test subject's",
+        "(an amputee has none of their own) or the test subject's (protocol test only)",
     )
+    protocols: list[Literal["test", "model", "generic"]] = Field(
+        ["test", "model", "generic"],
+        min_length=1,
+        description="whose synergy matrix, mean and scaling reconstruct the elbow: test = the "
+        "test subject's own (the source's protocol; an amputee has none), model = the model "
+        "subject's, generic = pooled over the other subjects (both amputee-feasible)",
+    )
+
+    @model_validator(mode="after")
+    def _source_protocol(self) -> "CrossSubjectConfig":
+        if "test" not in self.protocols or len(set(self.protocols)) != len(self.protocols):
+            raise ValueError("protocols: must hold test (the source's tables) and no repeats")
+        return self
 
 
 class Study1Config(_Strict):

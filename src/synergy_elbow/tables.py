@@ -214,13 +214,14 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study1_cross",
-            1,
+            2,
             {
                 "test_subject": "str",
                 "model_subject": "str",
                 "methodology": "str",
                 "layers": "int",
                 "inputs": "int",
+                "protocol": "str",
                 "dof": "str",
                 "metric": "str",
                 "value": "float",

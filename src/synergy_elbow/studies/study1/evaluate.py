@@ -56,19 +56,53 @@ def test_set(
     return TestSet(subject, windows, actual, weights, fscale)
 
 
+def generic_space(tests: Sequence[TestSet], leave_out: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """A synergy matrix, mean and scaling pooled over every subject but ``leave_out``: the
+    element-wise mean of their weights tables (components every one of them has; the
+    synergies stage orients each component by the same anatomical reference DOF, so they
+    mean the same) and of their feature scalings."""
+    others = [t for t in tests if t.subject != leave_out]
+    if not others:
+        raise ValueError(f"generic protocol: no subject besides {leave_out} to pool")
+    weights = (
+        pd.concat([t.weights for t in others], ignore_index=True)
+        .groupby(["variant", "dof", "component"], sort=False)
+        .agg(weight=("weight", "mean"), mean=("mean", "mean"), n=("weight", "size"))
+        .reset_index()
+    )
+    weights = weights[weights["n"] == len(others)].drop(columns="n")
+    scaling = (
+        pd.concat([t.scaling for t in others], ignore_index=True)
+        .groupby("column", sort=False)[["center_deg", "half_range_deg"]]
+        .mean()
+        .reset_index()
+    )
+    return weights, scaling
+
+
 def cross_subject(
     tests: Sequence[TestSet],
     model_files: Mapping[str, Sequence[str | Path]],
     methods: Mapping[str, Methodology],
     *,
     direct_scaling: str = "model",
+    protocols: Sequence[str] = ("test",),
 ) -> pd.DataFrame:
-    """Every ordered pair (test subject A, model of subject B): A's inputs into B's model.
+    """Every ordered pair (test subject A, model of subject B): A's inputs into B's model,
+    the elbow reconstructed per protocol (a ``protocol`` column):
 
-    Synergy methodologies reconstruct with A's own synergy matrix and scaling (SPEC §6);
-    direct estimation returns degrees with the model's own (B's) elbow scaling by default
-    (``direct_scaling="model"``), or A's (``"test_subject"``).
+    * ``test``: with A's own synergy matrix, mean and scaling (SPEC §6); direct estimation
+      returns degrees with B's elbow scaling (``direct_scaling="model"``) or A's;
+    * ``model``: with B's matrix, mean and scaling (all an amputee would have: the model);
+    * ``generic``: with a matrix, mean and scaling pooled over every subject but A
+      (:func:`generic_space`).
     """
+    by_subject = {t.subject: t for t in tests}
+    generic = (
+        {t.subject: generic_space(tests, t.subject) for t in tests}
+        if ("generic" in protocols)
+        else {}
+    )
     rows = []
     for model_subject, files in model_files.items():
         for path in files:
@@ -77,16 +111,23 @@ def cross_subject(
             own = pd.DataFrame(extra["feature_scaling"])
             for t in tests:
                 raw = predict(model, t.windows[extra["inputs"]])
-                scaling = (
-                    own if (method.variant is None and direct_scaling == "model") else (t.scaling)
-                )
-                degrees = to_elbow_deg(raw, method, weights=t.weights, scaling=scaling)
-                ids = {
-                    "test_subject": t.subject,
-                    "model_subject": model_subject,
-                    "methodology": extra["methodology"],
-                    "layers": extra["layers"],
-                    "inputs": extra["inputs"],
-                }
-                rows.append(tidy_scores(score(t.actual_deg, degrees), **ids))
+                for protocol in protocols:
+                    if protocol == "test":
+                        weights, scaling = t.weights, t.scaling
+                        if method.variant is None and direct_scaling == "model":
+                            scaling = own
+                    elif protocol == "model":
+                        weights, scaling = by_subject[model_subject].weights, own
+                    else:
+                        weights, scaling = generic[t.subject]
+                    degrees = to_elbow_deg(raw, method, weights=weights, scaling=scaling)
+                    ids = {
+                        "test_subject": t.subject,
+                        "model_subject": model_subject,
+                        "methodology": extra["methodology"],
+                        "layers": extra["layers"],
+                        "inputs": extra["inputs"],
+                        "protocol": protocol,
+                    }
+                    rows.append(tidy_scores(score(t.actual_deg, degrees), **ids))
     return pd.concat(rows, ignore_index=True)

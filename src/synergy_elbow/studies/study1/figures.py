@@ -73,18 +73,26 @@ def plot_traces(
 
 
 def plot_cross_subject(cross: pd.DataFrame, path: str | Path) -> Path:
-    """Box plots of the cross-subject RMSE per methodology, one panel per input set."""
+    """Box plots of the cross-subject RMSE per methodology: one column per input set, one
+    row per reconstruction protocol (the source's ``test`` first, then the amputee-feasible
+    ones), on a shared RMSE axis so the rows compare."""
     rmse = mean_rmse_rows(cross)
+    if "protocol" not in rmse.columns:
+        rmse = rmse.assign(protocol="test")
     inputs = sorted(rmse["inputs"].unique(), reverse=True)
-    fig = new_figure(4.0 * len(inputs), 3.6)
-    axes = fig.subplots(1, len(inputs), squeeze=False)[0]
-    for ax, n in zip(axes, inputs, strict=True):
-        part = rmse[rmse["inputs"] == n]
-        methods = list(dict.fromkeys(part["methodology"]))
-        ax.boxplot(
-            [part.loc[part["methodology"] == m, "value"] for m in methods], tick_labels=methods
-        )
-        layers = part["layers"].iloc[0]
-        ax.set_title(f"M{layers}, {n} inputs ({part['test_subject'].nunique()}² pairs)")
-        ax.set_ylabel("RMSE (deg)")
+    protocols = list(dict.fromkeys(rmse["protocol"]))
+    fig = new_figure(4.0 * len(inputs), 3.2 * len(protocols))
+    axes = fig.subplots(len(protocols), len(inputs), squeeze=False, sharey=True)
+    for row, protocol in zip(axes, protocols, strict=True):
+        for ax, n in zip(row, inputs, strict=True):
+            part = rmse[(rmse["inputs"] == n) & (rmse["protocol"] == protocol)]
+            methods = list(dict.fromkeys(part["methodology"]))
+            ax.boxplot(
+                [part.loc[part["methodology"] == m, "value"] for m in methods],
+                tick_labels=methods,
+            )
+            layers = part["layers"].iloc[0]
+            pairs = part["test_subject"].nunique()
+            ax.set_title(f"{protocol}: M{layers}, {n} inputs ({pairs}² pairs)")
+            ax.set_ylabel("RMSE (deg)")
     return save_figure(fig, path)

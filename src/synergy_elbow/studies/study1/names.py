@@ -57,15 +57,36 @@ def cross_tables(cross_inputs: Sequence[int]) -> list[tuple[int, tuple[str, str,
     ]
 
 
-def table_schemas(cross_inputs: Sequence[int]) -> dict[str, str]:
+def cross_key(inputs: int, protocol: str = "test") -> str:
+    """The key of one cross-subject comparison: ``cross_6``, ``cross_6_model``..."""
+    return f"cross_{inputs}" + ("" if protocol == "test" else f"_{protocol}")
+
+
+def protocol_tables(
+    cross_inputs: Sequence[int], protocols: Sequence[str] = ("test",)
+) -> list[tuple[str, tuple[str, str, str]]]:
+    """``(comparison key, table names)`` per cross-subject set and protocol: the source's
+    numbers for its protocol (``test``), the same names suffixed for the others."""
+    out = []
+    for protocol in protocols:
+        for n, names in cross_tables(cross_inputs):
+            suffix = "" if protocol == "test" else f"_{protocol}"
+            out.append((cross_key(n, protocol), tuple(f"{t}{suffix}" for t in names)))
+    return out
+
+
+def table_schemas(
+    cross_inputs: Sequence[int], protocols: Sequence[str] = ("test",)
+) -> dict[str, str]:
     """Every table ``statistics_study1`` writes, with its schema (``synergy_elbow.tables``):
-    Table 2.3, the personalised triple, then the cross-subject triples."""
+    Table 2.3, the personalised triple, then the cross-subject triples per protocol."""
     schemas = {"table_2_3": "correlation_table"}
-    for group in [PERSONALISED_TABLES, *(names for _, names in cross_tables(cross_inputs))]:
+    groups = [PERSONALISED_TABLES, *(t for _, t in protocol_tables(cross_inputs, protocols))]
+    for group in groups:
         schemas |= {name: PART_SCHEMAS[part] for name, part in zip(group, PARTS, strict=True)}
     return schemas
 
 
-def table_names(cross_inputs: Sequence[int]) -> list[str]:
+def table_names(cross_inputs: Sequence[int], protocols: Sequence[str] = ("test",)) -> list[str]:
     """Every table ``statistics_study1`` writes, in order."""
-    return list(table_schemas(cross_inputs))
+    return list(table_schemas(cross_inputs, protocols))

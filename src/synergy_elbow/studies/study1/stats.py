@@ -1,12 +1,17 @@
 """Study 1 statistics and tables (SPEC §6; the source's Tables 2.3-2.11) and the summary."""
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import pandas as pd
 
 from synergy_elbow.metrics import correlation_band, mean_rmse_rows
 from synergy_elbow.stats import compare_groups, format_anova_markdown
-from synergy_elbow.studies.study1.names import PARTS, PERSONALISED_TABLES, cross_tables
+from synergy_elbow.studies.study1.names import (
+    PARTS,
+    PERSONALISED_TABLES,
+    cross_key,
+    protocol_tables,
+)
 from synergy_elbow.tables import to_markdown
 
 # SPEC §6: the source's results, for the side-by-side summary (shape, not exact values).
@@ -49,8 +54,10 @@ def comparisons(
     inputs: int,
     cross_inputs: list[int],
     alpha: float,
+    protocols: Sequence[str] = ("test",),
 ) -> dict[str, dict[str, pd.DataFrame]]:
-    """ANOVA/Tukey of the personalised models and of each cross-subject input set."""
+    """ANOVA/Tukey of the personalised models and of each cross-subject input set, per
+    reconstruction protocol (``names.cross_key``)."""
     sets = {}
     personal = mean_rmse_rows(metrics)
     personal = personal[(personal["layers"] == layers) & (personal["inputs"] == inputs)]
@@ -58,9 +65,14 @@ def comparisons(
         personal, group="methodology", value="value", alpha=alpha
     )
     transfer = mean_rmse_rows(cross)
-    for n in cross_inputs:
-        part = transfer[transfer["inputs"] == n]
-        sets[f"cross_{n}"] = compare_groups(part, group="methodology", value="value", alpha=alpha)
+    if "protocol" not in transfer.columns:
+        transfer = transfer.assign(protocol="test")
+    for protocol in protocols:
+        for n in cross_inputs:
+            part = transfer[(transfer["inputs"] == n) & (transfer["protocol"] == protocol)]
+            sets[cross_key(n, protocol)] = compare_groups(
+                part, group="methodology", value="value", alpha=alpha
+            )
     return sets
 
 
@@ -70,11 +82,13 @@ def numbered_tables(
     *,
     inputs: int,
     cross_inputs: list[int],
+    protocols: Sequence[str] = ("test",),
 ) -> dict[str, pd.DataFrame]:
-    """The source's table numbers mapped to our tables (tidy; index made a column)."""
+    """The source's table numbers mapped to our tables (tidy; index made a column); the
+    amputee-feasible protocols' tables carry the same numbers with a suffix."""
     out = {"table_2_3": corr}
     numbering = [(f"personalised_{inputs}", PERSONALISED_TABLES)]
-    numbering += [(f"cross_{n}", names) for n, names in cross_tables(cross_inputs)]
+    numbering += protocol_tables(cross_inputs, protocols)
     for key, names in numbering:
         for name, part in zip(names, PARTS, strict=True):
             table = sets[key][part]
@@ -95,8 +109,9 @@ def tables_markdown(corr: pd.DataFrame, sets: Mapping[str, Mapping[str, pd.DataF
     ]
     titles = {"personalised": "Personalised models", "cross": "Cross-subject transfer"}
     for key, result in sets.items():
-        kind, n = key.split("_")
-        text.append(format_anova_markdown(result, title=f"{titles[kind]}, {n} inputs"))
+        kind, n, *protocol = key.split("_")
+        how = f" ({protocol[0]} protocol)" if protocol else ""
+        text.append(format_anova_markdown(result, title=f"{titles[kind]}, {n} inputs{how}"))
     return "\n".join(text) + "\n"
 
 
@@ -117,6 +132,52 @@ def _line(key: str, result: Mapping[str, pd.DataFrame]) -> str:
     )
 
 
+def _verdict(result: Mapping[str, pd.DataFrame]) -> tuple[str, bool]:
+    """The best methodology (lowest mean RMSE) and whether the ANOVA found a difference."""
+    desc = result["descriptives"].set_index("group")["mean"]
+    f_critical = float(result["anova"].loc["between", "f_critical"])
+    significant = bool(float(result["anova"].loc["between", "f"]) > f_critical)
+    return str(desc.idxmin()), significant
+
+
+def _feasible_lines(sets: Mapping[str, Mapping[str, pd.DataFrame]]) -> list[str]:
+    """Which cross-subject conclusion survives when the elbow is reconstructed as an
+    amputee could (the model subject's or a pooled synergy matrix, mean and scaling)."""
+    tests = {k: v for k, v in sets.items() if k.startswith("cross_") and k.count("_") == 1}
+    others = {k: v for k, v in sets.items() if k.startswith("cross_") and k.count("_") == 2}
+    if not others:
+        return []
+    lines = [
+        "",
+        "## Cross-subject transfer as an amputee could have it",
+        "",
+        "The source's protocol (`test`) reconstructs the test subject's elbow with that "
+        "subject's own synergy matrix, mean and scaling, which come from the elbow data an "
+        "amputee does not have. `model` uses the model subject's, `generic` a matrix, mean "
+        "and scaling pooled over the other subjects (docs/study1.md).",
+        "",
+        "| inputs | protocol | mean RMSE per methodology | best | ANOVA | conclusion |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for key, result in tests.items():
+        best, significant = _verdict(result)
+        for k in [key, *(o for o in others if o.startswith(key + "_"))]:
+            r = sets[k]
+            b, sig = _verdict(r)
+            desc = r["descriptives"].set_index("group")["mean"]
+            means = ", ".join(f"{g} {v:.2f}°" for g, v in desc.items())
+            p = float(r["anova"].loc["between", "p"])
+            protocol = k.removeprefix(key).lstrip("_") or "test"
+            same = (
+                "—" if k == key else ("survives" if (b, sig) == (best, significant) else "changes")
+            )
+            lines.append(
+                f"| {key.split('_')[1]} | {protocol} | {means} | {b} | "
+                f"p = {p:.3g}{' (significant)' if sig else ''} | {same} |"
+            )
+    return lines
+
+
 def summary_markdown(
     sets: Mapping[str, Mapping[str, pd.DataFrame]], *, synthetic: bool, n_subjects: int
 ) -> str:
@@ -133,13 +194,15 @@ def summary_markdown(
         "",
         caveat,
         "",
-        f"Subjects: {n_subjects}. RMSE is the mean of el_x and el_y, degrees, on dataset 2.",
+        f"Subjects: {n_subjects}. RMSE over el_x and el_y as the source computes it, "
+        "√(mean of the two MSEs), degrees, on dataset 2.",
         "",
         "| comparison | ours | source (SPEC §6) |",
         "| --- | --- | --- |",
     ]
-    lines += [_line(k, r) for k, r in sets.items()]
-    for key, result in sets.items():
+    source = {k: r for k, r in sets.items() if k.count("_") == 1}  # the source's protocol
+    lines += [_line(k, r) for k, r in source.items()]
+    for key, result in source.items():
         if key.startswith("cross"):
             tukey = result["tukey"]
             rejected = tukey[tukey["reject"]]
@@ -152,4 +215,4 @@ def summary_markdown(
                 + (pairs or "no pair differs")
                 + "."
             )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + _feasible_lines(sets)) + "\n"
