@@ -234,6 +234,8 @@ study1:
   window: 10
   # averages: the subject's averaged dataset-1 movements (our reading of the source; SPEC §6 does not say); movements: every single dataset-1 movement, activations by projection onto W
   train_on: "averages"
+  # train_on averages: normalised = their preprocess.n_samples samples (about 105-155 Hz over a movement); fs = each resampled to its mean duration at preprocess.fs_hz, the test recordings' rate (docs/study1.md)
+  average_time_base: "normalised"
   # network
   lstm:
     # LSTM units per layer (not in the source; docs/training.md)

@@ -10,7 +10,18 @@ S1_TABLES = names1.table_names(
     S1["cross_subject"]["inputs"], S1["cross_subject"]["protocols"]
 )
 S1_TRAIN_CFG = {
-    **{k: S1[k] for k in ("methodologies", "layers", "inputs", "window", "train_on")},
+    **{
+        k: S1[k]
+        for k in (
+            "methodologies",
+            "layers",
+            "inputs",
+            "window",
+            "train_on",
+            "average_time_base",
+        )
+    },
+    "fs_hz": config["preprocess"]["fs_hz"],
     **{k: S1[k] for k in ("lstm", "training")},
     "train_session": config["preprocess"]["train_session"][S1["protocol"]],
 }

@@ -8,6 +8,7 @@ from synergy_elbow.preprocess import (
     PreprocessError,
     apply_scaling,
     average_movements,
+    averages_at_rate,
     butterworth_lowpass,
     check_recording,
     detect_movements,
@@ -335,3 +336,28 @@ def test_scaling_errors():
     scaling = fit_scaling(pd.DataFrame({"el_y": [0.0, 1.0]}), columns=["el_y"])
     with pytest.raises(PreprocessError, match="sh_y"):
         invert_scaling(np.zeros((3, 1)), scaling, columns=["sh_y"])
+
+
+def test_averages_at_rate_span_their_mean_duration_at_the_recording_rate():
+    phase = np.linspace(0.0, 1.0, 200)
+    rows = []
+    for target, duration in ((1, 1.2), (2, 0.8)):
+        rows.append(
+            pd.DataFrame(
+                {
+                    "target": target,
+                    "sample": np.arange(200),
+                    "phase": phase,
+                    "time_s": phase * duration,
+                    "el_y": 90.0 * np.sin(np.pi * phase),  # one hump, 0 at both ends
+                    "el_y_sd": 1.0,
+                }
+            )
+        )
+    out = averages_at_rate(pd.concat(rows, ignore_index=True), fs_hz=FS, by=["target"])
+    for target, duration in ((1, 1.2), (2, 0.8)):
+        part = out[out["target"] == target]
+        assert len(part) == round(duration * FS) + 1
+        assert np.diff(part["time_s"]).round(9).tolist() == [round(1 / FS, 9)] * (len(part) - 1)
+        assert part["el_y"].iloc[0] == 0 and part["el_y"].max() == pytest.approx(90.0, abs=0.01)
+    assert "el_y_sd" not in out.columns

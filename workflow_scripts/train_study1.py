@@ -4,6 +4,7 @@ from pathlib import Path
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.metrics import mean_rmse_rows
+from synergy_elbow.preprocess import averages_at_rate
 from synergy_elbow.studies.study1.data import methodologies
 from synergy_elbow.studies.study1.figures import plot_rmse_bars
 from synergy_elbow.studies.study1.names import model_name
@@ -36,6 +37,8 @@ def main(smk) -> None:
     else:
         averages = read_table(smk.input.averages, "averages")
         train, by_train = averages[averages["session"] == cfg["train_session"]], ["target"]
+        if cfg["average_time_base"] == "fs":
+            train = averages_at_rate(train, fs_hz=cfg["fs_hz"], by=by_train)
     paths = {Path(p).stem: p for p in smk.output.models}
     grid = grid_spec(cfg)
     tables = train_subject_grid(

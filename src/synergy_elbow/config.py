@@ -231,6 +231,12 @@ class Study1Config(_Strict):
         "source; SPEC §6 does not say); movements: every single dataset-1 movement, "
         "activations by projection onto W",
     )
+    average_time_base: Literal["normalised", "fs"] = Field(
+        "normalised",
+        description="train_on averages: normalised = their preprocess.n_samples samples "
+        "(about 105-155 Hz over a movement); fs = each resampled to its mean duration at "
+        "preprocess.fs_hz, the test recordings' rate (docs/study1.md)",
+    )
     lstm: LstmConfig = Field(default_factory=LstmConfig, description="network")
     training: TrainingConfig = Field(default_factory=TrainingConfig, description="trainer")
     cross_subject: CrossSubjectConfig = Field(

@@ -556,3 +556,23 @@ def subject_averages(
     scaling.insert(0, "subject", subject)
     scaling.insert(0, "protocol", protocol)
     return averages, scaling
+
+
+def averages_at_rate(
+    averages: pd.DataFrame, /, *, fs_hz: float, by: Sequence[str] = ("target",)
+) -> pd.DataFrame:
+    """Per-target averages resampled from their ``n_samples`` normalised samples to the
+    recording rate: each average over its mean duration (its last ``time_s``) at ``fs_hz``,
+    so a window of frames spans the same time in training as in a recording."""
+    cols = [c for c in ANGLE_COLUMNS if c in averages.columns]
+    parts = []
+    for _, group in averages.groupby(list(by), sort=True):
+        group = group.sort_values("sample")
+        n = max(int(round(float(group["time_s"].iloc[-1]) * fs_hz)) + 1, 2)
+        part = pd.DataFrame({c: np.repeat(group[c].iloc[0], n) for c in group.columns})
+        part[cols] = time_normalise(group[cols].to_numpy(float), n_samples=n)
+        part["sample"] = np.arange(n, dtype=np.int64)
+        part["phase"] = np.linspace(0.0, 1.0, n)
+        part["time_s"] = np.arange(n) / fs_hz
+        parts.append(part.drop(columns=[c for c in part.columns if c.endswith("_sd")]))
+    return pd.concat(parts, ignore_index=True)
