@@ -23,3 +23,29 @@ def test_equal_errors_give_the_same_mean_either_way():
     predicted = np.array([[3.0, -3.0], [-3.0, 3.0], [3.0, 3.0], [-3.0, -3.0]])
     s = score(actual, predicted)
     assert s["rmse_deg.mean"] == pytest.approx(3.0) == s["rmse_deg.el_x"] == s["rmse_deg.el_y"]
+
+
+def test_movement_rmse_sd_and_per_target_r():
+    import pandas as pd
+
+    from synergy_elbow.metrics import movement_rmse_sd, per_target_r
+
+    actual = np.zeros((6, 2))
+    predicted = np.array([[1.0, 1.0]] * 3 + [[3.0, 3.0]] * 3)  # movement RMSEs 1 and 3
+    assert movement_rmse_sd(actual, predicted, [1, 1, 1, 2, 2, 2]) == pytest.approx(
+        np.std([1, 3], ddof=1)
+    )
+    assert movement_rmse_sd(actual, predicted, [1] * 6) == 0.0
+    t = np.linspace(0, 1, 50)
+    table = pd.DataFrame(
+        {
+            "target": [1] * 50 + [2] * 50,
+            "el_x": np.r_[t, t],
+            "el_y": np.r_[t**2, t**2],
+            "predicted_el_x": np.r_[2 * t + 1, -t],  # target 1 perfect in shape, 2 reversed
+            "predicted_el_y": np.r_[t**2, t**2],
+        }
+    )
+    r = per_target_r(table).set_index(["target", "dof"])["r"]
+    assert r[(1, "el_x")] == pytest.approx(1.0) and r[(2, "el_x")] == pytest.approx(-1.0)
+    assert r[(1, "el_y")] == pytest.approx(1.0)

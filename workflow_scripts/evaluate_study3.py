@@ -34,7 +34,7 @@ def main(smk) -> None:
     trace = cfg["trace_subject"]
     plot_traces(tables["predictions"], smk.output.traces, subject=trace)
     plot_pmodel_boxes(tables["metrics"], smk.output.boxes)
-    plot_accuracy(tables["metrics"], smk.output.accuracy)
+    plot_accuracy(tables["metrics"], smk.output.accuracy, predictions=tables["predictions"])
     plot_fingertip(tables["paths"], smk.output.fingertip_figure, subject=trace)
     rmse = mean_rmse_rows(tables["metrics"])
     means = rmse.groupby(["model", "inputs"])["value"].mean()

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
@@ -124,3 +125,24 @@ def plot_reconstruction(
     axes[-1].legend(loc="upper right", fontsize=8, ncol=max(C.shape[1], 1))
     fig.suptitle(title)
     return save_figure(fig, path)
+
+
+def target_r_bars(ax, r: pd.DataFrame, *, series: str, colors=None, labels=None) -> None:
+    """Per-target Pearson r bars (``r``: columns ``series``, ``target``, ``r``; one bar
+    group per target, one bar per series value), y from the lowest r (or 0) to 1."""
+    names = list(dict.fromkeys(r[series]))
+    targets = sorted(r["target"].unique())
+    width = 0.8 / max(len(names), 1)
+    x = np.arange(len(targets))
+    for k, name in enumerate(names):
+        part = r[r[series] == name].groupby("target")["r"].mean()
+        ax.bar(
+            x + (k - (len(names) - 1) / 2) * width,
+            [part.get(t, np.nan) for t in targets],
+            width,
+            color=(colors or {}).get(name),
+            label=(labels or {}).get(name, name),
+        )
+    ax.set_xticks(x, [str(int(t)) for t in targets])
+    ax.set_ylim(min(0.0, float(np.nanmin(r["r"])) if len(r) else 0.0), 1.0)
+    ax.set_xlabel("target")

@@ -32,6 +32,40 @@ def score(actual_deg: FloatArray, predicted_deg: FloatArray) -> dict[str, float]
     return out
 
 
+def movement_rmse_sd(actual_deg: FloatArray, predicted_deg: FloatArray, movement) -> float:
+    """SD over movements of each movement's RMSE over both DOFs (the source's error bars):
+    how much the error varies from one reach to the next."""
+    actual = np.asarray(actual_deg, float)
+    predicted = np.asarray(predicted_deg, float)
+    movement = np.asarray(movement)
+    per = [
+        np.sqrt(np.mean((actual[movement == m] - predicted[movement == m]) ** 2))
+        for m in np.unique(movement)
+    ]
+    return float(np.std(per, ddof=1)) if len(per) > 1 else 0.0
+
+
+def per_target_r(
+    table: pd.DataFrame,
+    /,
+    *,
+    actual: str = "{dof}",
+    predicted: str = "predicted_{dof}",
+    by: tuple[str, ...] = (),
+) -> pd.DataFrame:
+    """Pearson r of predicted against measured elbow angles per target (and ``by``) and
+    DOF, over that target's samples: columns ``*by, target, dof, r``."""
+    rows = []
+    for key, group in table.groupby([*by, "target"], sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        for dof in ELBOW:
+            a = group[actual.format(dof=dof)].to_numpy(float)
+            b = group[predicted.format(dof=dof)].to_numpy(float)
+            r = float(np.corrcoef(a, b)[0, 1]) if len(a) > 2 and a.std() and b.std() else np.nan
+            rows.append({**dict(zip([*by, "target"], key, strict=True)), "dof": dof, "r": r})
+    return pd.DataFrame(rows)
+
+
 def mean_rmse_rows(table: pd.DataFrame) -> pd.DataFrame:
     """The rows of a tidy scores table that hold the RMSE over both DOFs."""
     return table[(table["metric"] == "rmse_deg") & (table["dof"] == "mean")]

@@ -21,24 +21,33 @@ def plot_rmse_bars(metrics: pd.DataFrame, path: str | Path, *, subject: str) -> 
     ax = fig.add_subplot()
     width = 0.8 / len(methods)
     x = np.arange(len(scenarios))
-    for k, method in enumerate(methods):
-        values = [
-            rmse.loc[
-                (rmse["methodology"] == method) & (rmse["inputs"] == i) & (rmse["layers"] == ly),
+    sd = metrics[(metrics["metric"] == "rmse_deg_sd") & (metrics["dof"] == "mean")]
+
+    def per_scenario(table: pd.DataFrame, method: str) -> list[float]:
+        return [
+            table.loc[
+                (table["methodology"] == method) & (table["inputs"] == i) & (table["layers"] == ly),
                 "value",
             ].mean()
             for i, ly in scenarios.itertuples(index=False)
         ]
+
+    for k, method in enumerate(methods):
         ax.bar(
             x + (k - (len(methods) - 1) / 2) * width,
-            values,
+            per_scenario(rmse, method),
             width,
+            yerr=per_scenario(sd, method) if not sd.empty else None,
+            capsize=2,
+            error_kw={"elinewidth": 0.6},
             label=method,
             color=COLORS.get(method),
         )
     ax.set_xticks(x, [f"{i} in\nM{ly}" for i, ly in scenarios.itertuples(index=False)], fontsize=7)
-    ax.set_ylabel("RMSE (deg), mean of el_x and el_y")
-    ax.set_title(f"Study 1, subject {subject}: dataset-2 RMSE of every scenario")
+    ax.set_ylabel("RMSE (deg) over el_x and el_y")
+    ax.set_title(
+        f"Study 1, subject {subject}: dataset-2 RMSE of every scenario (bars: SD over movements)"
+    )
     ax.legend(fontsize=8)
     return save_figure(fig, path)
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from synergy_elbow.metrics import score, tidy_scores
+from synergy_elbow.metrics import movement_rmse_sd, score, tidy_scores
 from synergy_elbow.models import ModelSpec, build_model
 from synergy_elbow.seeding import model_seed
 from synergy_elbow.studies.study1.data import (
@@ -146,6 +146,7 @@ def train_subject_grid(
                 )
                 ids = {"subject": subject, "methodology": name, "layers": layers, "inputs": inputs}
                 scores = score(actual, degrees)
+                scores["rmse_deg_sd.mean"] = movement_rmse_sd(actual, degrees, index[:, 0])
                 metrics.append(
                     tidy_scores(scores, **ids).assign(
                         epochs=result.epochs_run,

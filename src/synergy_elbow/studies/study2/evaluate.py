@@ -9,7 +9,7 @@ import pandas as pd
 
 from synergy_elbow.angles import ELBOW, SHOULDER
 from synergy_elbow.kinematics import ArmSegments, fingertip
-from synergy_elbow.metrics import score, tidy_scores
+from synergy_elbow.metrics import movement_rmse_sd, score, tidy_scores
 from synergy_elbow.studies.study2.data import across_subject_mean
 from synergy_elbow.studies.study2.names import SCENARIO, parse_model
 from synergy_elbow.studies.study2.train import FittedModel, predict_elbow
@@ -18,10 +18,13 @@ log = logging.getLogger(__name__)
 
 
 def score_predictions(predicted: pd.DataFrame, /, **keys: object) -> pd.DataFrame:
-    """Tidy RMSE (deg, per DOF and mean) and Pearson r over all samples of ``predicted``."""
+    """Tidy RMSE (deg, per DOF and over both) and Pearson r over all samples of
+    ``predicted``, and the SD over its movements of each movement's RMSE (``rmse_deg_sd``)."""
     actual = predicted[list(ELBOW)].to_numpy(float)
     guess = predicted[[f"predicted_{d}" for d in ELBOW]].to_numpy(float)
-    return tidy_scores(score(actual, guess), **keys)
+    scores = score(actual, guess)
+    scores["rmse_deg_sd.mean"] = movement_rmse_sd(actual, guess, predicted["movement"])
+    return tidy_scores(scores, **keys)
 
 
 # --- target reaching -------------------------------------------------------------------------

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.figures import new_figure, save_figure
-from synergy_elbow.metrics import mean_rmse_rows
+from synergy_elbow.figures import new_figure, save_figure, target_r_bars
+from synergy_elbow.metrics import mean_rmse_rows, per_target_r
 
 COLORS = {"DRL": "tab:red", "HumanAvg": "tab:blue", "Sparse": "tab:gray", "Hybrid": "tab:green"}
 LABELS = {
@@ -99,13 +99,14 @@ def plot_similarity(similarity: pd.DataFrame, path: str | Path, *, dofs: Sequenc
 def plot_traces(
     predictions: Mapping[str, pd.DataFrame], path: str | Path, *, subject: str, n_movements: int = 4
 ) -> Path:
-    """Fig 3.7: measured and predicted elbow angles of one subject's first test movements."""
-    fig = new_figure(8.0, 4.2)
-    axes = fig.subplots(2, 1, sharex=True)
+    """Fig 3.7: measured and predicted elbow angles of one subject's first test movements,
+    and per target the Pearson r of every model on all of that subject's test movements."""
+    fig = new_figure(8.0, 7.6)
+    axes = fig.subplots(4, 1)
     first = next(iter(predictions.values()))
     first = first[first["test_subject"] == subject]
     movements = sorted(first["movement"].unique())[:n_movements]
-    for ax, dof in zip(axes, ELBOW, strict=True):
+    for ax, dof in zip(axes[:2], ELBOW, strict=True):
         shown = first[first["movement"].isin(movements)]
         ax.plot(np.arange(len(shown)), shown[dof], color="k", lw=1.2, label="measured")
         for kind, table in predictions.items():
@@ -120,7 +121,17 @@ def plot_traces(
         ax.set_ylabel(f"{dof} (deg)")
     axes[0].legend(fontsize=7, ncols=3)
     axes[1].set_xlabel(f"samples at 120 Hz, first {len(movements)} test movements")
-    fig.suptitle(f"Study 2, subject {subject}: measured vs predicted elbow angles")
+    r = pd.concat(
+        [
+            per_target_r(t[t["test_subject"] == subject]).assign(kind=kind)
+            for kind, t in predictions.items()
+        ],
+        ignore_index=True,
+    )
+    for ax, dof in zip(axes[2:], ELBOW, strict=True):
+        target_r_bars(ax, r[r["dof"] == dof], series="kind", colors=COLORS, labels=LABELS)
+        ax.set_ylabel(f"r per target, {dof}")
+    fig.suptitle(f"Study 2, subject {subject}: measured vs predicted elbow angles (Fig 3.7)")
     return save_figure(fig, path)
 
 
@@ -135,17 +146,26 @@ def plot_scenario_a_bars(table: pd.DataFrame, path: str | Path) -> Path:
     for k, kind in enumerate(kinds):
         part = table[table["kind"] == kind].set_index("test_subject")
         values = [part.loc[s, "rmse_deg_mean"] if s in part.index else np.nan for s in subjects]
+        sd = [
+            part.loc[s, "rmse_deg_sd_mean"] if s in part.index else np.nan
+            for s in subjects
+            if "rmse_deg_sd_mean" in part.columns
+        ]
+        errors = [*sd, np.nanstd(values, ddof=1)] if sd else None  # mean bar: SD over subjects
         values.append(np.nanmean(values))
         ax.bar(
             x + (k - (len(kinds) - 1) / 2) * width,
             values,
             width,
+            yerr=errors,
+            capsize=2,
+            error_kw={"elinewidth": 0.6},
             color=COLORS[kind],
             label=LABELS[kind],
         )
     ax.set_xticks(x, [*subjects, "mean"])
-    ax.set_ylabel("RMSE (deg), mean of el_x and el_y")
-    ax.set_title("Scenario A: held-out subject's test session")
+    ax.set_ylabel("RMSE (deg) over el_x and el_y")
+    ax.set_title("Scenario A: held-out subject's test session (bars: SD over movements)")
     ax.legend(fontsize=8)
     return save_figure(fig, path)
 

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.figures import new_figure, save_figure
-from synergy_elbow.metrics import mean_rmse_rows
+from synergy_elbow.figures import new_figure, save_figure, target_r_bars
+from synergy_elbow.metrics import mean_rmse_rows, per_target_r
 from synergy_elbow.studies.study3.names import MODEL_LABELS
 
 COLORS = {"3dof": "tab:blue", "6dof": "tab:orange"}
@@ -22,13 +22,15 @@ def _label(model: str, inputs: str) -> str:
 def plot_traces(
     predictions: pd.DataFrame, path: str | Path, *, subject: str, n_movements: int = 4
 ) -> Path:
-    """Measured and P-Model elbow traces (3DOF and 6DOF) of a subject's first test movements."""
+    """Measured and P-Model elbow traces (3DOF and 6DOF) of a subject's first test movements,
+    and per target the Pearson r of both P-Models on all of that subject's test movements."""
+    every = predictions[(predictions["model"] == "p") & (predictions["test_subject"] == subject)]
     part = predictions[(predictions["model"] == "p") & (predictions["test_subject"] == subject)]
     movements = sorted(part["movement"].unique())[:n_movements]
     part = part[part["movement"].isin(movements)].sort_values(["movement", "sample"])
-    fig = new_figure(8.0, 4.8)
-    axes = fig.subplots(2, 1, sharex=True)
-    for ax, dof in zip(axes, ELBOW, strict=True):
+    fig = new_figure(8.0, 8.0)
+    axes = fig.subplots(4, 1)
+    for ax, dof in zip(axes[:2], ELBOW, strict=True):
         first = part[part["inputs"] == part["inputs"].iloc[0]]
         ax.plot(
             np.arange(len(first)), first[f"actual_{dof}"], color="0.5", lw=2.5, label="measured"
@@ -43,7 +45,11 @@ def plot_traces(
             )
         ax.set_ylabel(f"{dof} (deg)")
     axes[0].legend(fontsize=8, ncol=3)
-    axes[-1].set_xlabel(f"sample (120 Hz), test movements {movements} back to back")
+    axes[1].set_xlabel(f"sample (120 Hz), test movements {movements} back to back")
+    r = per_target_r(every, actual="actual_{dof}", by=("inputs",))
+    for ax, dof in zip(axes[2:], ELBOW, strict=True):
+        target_r_bars(ax, r[r["dof"] == dof], series="inputs", colors=COLORS)
+        ax.set_ylabel(f"r per target, {dof}")
     fig.suptitle(f"Study 3, {subject}: measured and predicted elbow (Fig 4.4)")
     return save_figure(fig, path)
 
@@ -63,14 +69,18 @@ def plot_pmodel_boxes(metrics: pd.DataFrame, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def plot_accuracy(metrics: pd.DataFrame, path: str | Path) -> Path:
-    """RMSE and Pearson r (mean of el_x, el_y) of every model on every subject (Fig 4.6)."""
+def plot_accuracy(
+    metrics: pd.DataFrame, path: str | Path, *, predictions: pd.DataFrame | None = None
+) -> Path:
+    """RMSE and Pearson r (mean of el_x, el_y) of every model on every subject, and with
+    ``predictions`` each model's r per target over all subjects (Fig 4.6)."""
     table = metrics.copy()
     table["label"] = [_label(m, i) for m, i in zip(table["model"], table["inputs"], strict=True)]
     labels = list(dict.fromkeys(table.sort_values(["model", "inputs"])["label"]))
     subjects = sorted(table["test_subject"].unique())
-    fig = new_figure(max(6.0, 1.1 * len(subjects) + 2), 5.2)
-    axes = fig.subplots(2, 1, sharex=True)
+    rows = 2 if predictions is None else 3
+    fig = new_figure(max(6.0, 1.1 * len(subjects) + 2), 2.6 * rows)
+    axes = fig.subplots(rows, 1)
     width = 0.8 / len(labels)
     x = np.arange(len(subjects))
     r = table[table["metric"] == "r"].groupby(["label", "test_subject"])["value"].mean()
@@ -81,8 +91,14 @@ def plot_accuracy(metrics: pd.DataFrame, path: str | Path) -> Path:
         axes[1].bar(offset, [r.get((label, s), np.nan) for s in subjects], width)
     axes[0].set_ylabel("RMSE (deg)")
     axes[1].set_ylabel("Pearson r (mean of DOFs)")
+    axes[0].set_xticks(x, subjects)
     axes[1].set_xticks(x, subjects)
     axes[0].legend(fontsize=7, ncol=3)
+    if predictions is not None:
+        r = per_target_r(predictions, actual="actual_{dof}", by=("model", "inputs"))
+        r["label"] = [_label(m, i) for m, i in zip(r["model"], r["inputs"], strict=True)]
+        target_r_bars(axes[2], r, series="label")  # mean over subjects' samples and DOFs
+        axes[2].set_ylabel("r per target (mean of DOFs)")
     fig.suptitle("Study 3: every model on every subject's test movements (Fig 4.6)")
     return save_figure(fig, path)
 
