@@ -21,11 +21,9 @@ from common import cpu_model
 
 from synergy_elbow.config import load_config
 from synergy_elbow.metrics import mean_rmse_rows
-from synergy_elbow.preprocess import averages_at_rate
-from synergy_elbow.studies.study1.data import methodologies
-from synergy_elbow.studies.study1.train import GridSpec, train_subject_grid
+from synergy_elbow.studies.study1.data import training_averages
+from synergy_elbow.studies.study1.train import grid_spec, train_subject_grid
 from synergy_elbow.tables import read_table
-from synergy_elbow.train import TrainConfig
 
 OUT = Path("results/bench/study1_time_base.json")
 
@@ -39,20 +37,13 @@ def main() -> None:
     work = Path(args.workdir)
     cfg = load_config(work / "config.yaml")
     s1, pre = cfg["study1"], cfg["preprocess"]
-    grid = GridSpec(
-        methods=methodologies(s1["methodologies"]),
-        layers=args.layers,
-        inputs=s1["inputs"],
-        window=s1["window"],
-        model=s1["lstm"],
-        train=TrainConfig(**s1["training"], seed=0),
-    )
+    grid = grid_spec({**s1, "layers": args.layers})
     session = pre["train_session"][s1["protocol"]]
     rows, started = [], time.perf_counter()
     for subject in args.subjects:
         base = work / "results/preprocess" / s1["protocol"] / subject
         averages = read_table(base / "averages.parquet", "averages")
-        averages = averages[averages["session"] == session]
+        slice_ = {"train_session": session, "fs_hz": pre["fs_hz"]}
         data = {
             "scaling": read_table(base / "scaling.parquet", "scaling"),
             "weights": read_table(
@@ -61,10 +52,8 @@ def main() -> None:
             ),
             "test": read_table(base / f"{s1['test_session']}.movements.parquet", "movements"),
         }
-        for time_base, train in (
-            ("normalised", averages),
-            ("fs", averages_at_rate(averages, fs_hz=pre["fs_hz"], by=["target"])),
-        ):
+        for time_base in ("normalised", "fs"):
+            train = training_averages(averages, cfg={**slice_, "average_time_base": time_base})
             with tempfile.TemporaryDirectory() as tmp:
                 tables = train_subject_grid(
                     train,

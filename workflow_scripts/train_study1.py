@@ -4,26 +4,12 @@ from pathlib import Path
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.metrics import mean_rmse_rows
-from synergy_elbow.preprocess import averages_at_rate
-from synergy_elbow.studies.study1.data import methodologies
+from synergy_elbow.studies.study1.data import training_averages
 from synergy_elbow.studies.study1.figures import plot_rmse_bars
 from synergy_elbow.studies.study1.names import model_name
-from synergy_elbow.studies.study1.train import GridSpec, train_subject_grid
+from synergy_elbow.studies.study1.train import grid_spec, train_subject_grid
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import ChildRun, log_run, run_script
-from synergy_elbow.train import TrainConfig
-
-
-def grid_spec(cfg: dict) -> GridSpec:
-    """The grid of the study1 config slice."""
-    return GridSpec(
-        methods=methodologies(cfg["methodologies"]),
-        layers=cfg["layers"],
-        inputs=cfg["inputs"],
-        window=cfg["window"],
-        model=cfg["lstm"],
-        train=TrainConfig(**cfg["training"], seed=0),
-    )
 
 
 def main(smk) -> None:
@@ -36,9 +22,7 @@ def main(smk) -> None:
         train, by_train = read_table(smk.input.train, "movements"), ["movement"]
     else:
         averages = read_table(smk.input.averages, "averages")
-        train, by_train = averages[averages["session"] == cfg["train_session"]], ["target"]
-        if cfg["average_time_base"] == "fs":
-            train = averages_at_rate(train, fs_hz=cfg["fs_hz"], by=by_train)
+        train, by_train = training_averages(averages, cfg=cfg), ["target"]
     paths = {Path(p).stem: p for p in smk.output.models}
     grid = grid_spec(cfg)
     tables = train_subject_grid(

@@ -18,7 +18,12 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.preprocess import apply_scaling, fit_scaling, invert_scaling
+from synergy_elbow.preprocess import (
+    apply_scaling,
+    averages_at_rate,
+    fit_scaling,
+    invert_scaling,
+)
 from synergy_elbow.studies.study1.names import VELOCITY
 from synergy_elbow.synergy import Synergies, read_weights
 
@@ -141,3 +146,13 @@ def to_elbow_deg(
     full = syn.reconstruct(np.asarray(prediction, float))
     elbow = full[:, [dofs.index(c) for c in ELBOW]]
     return invert_scaling(elbow, scaling, columns=list(ELBOW))
+
+
+def training_averages(averages: pd.DataFrame, /, *, cfg: Mapping) -> pd.DataFrame:
+    """The averages a grid trains on (``train_on: averages``): the training session's, on
+    the configured time base (``average_time_base``: ``normalised`` samples or the
+    recording rate ``fs_hz``)."""
+    train = averages[averages["session"] == cfg["train_session"]]
+    if cfg["average_time_base"] == "fs":
+        train = averages_at_rate(train, fs_hz=cfg["fs_hz"], by=["target"])
+    return train

@@ -21,6 +21,7 @@ from synergy_elbow.studies.study1.data import (
     Sequences,
     add_velocities,
     feature_scaling,
+    methodologies,
     sequences,
     targets,
     to_elbow_deg,
@@ -59,6 +60,18 @@ class GridSpec:
         if layers in self.layers and inputs in self.inputs:
             return self.trace
         return max(self.layers), max(self.inputs)
+
+
+def grid_spec(cfg: Mapping) -> GridSpec:
+    """The grid of the study1 config slice (rule ``train_study1``)."""
+    return GridSpec(
+        methods=methodologies(cfg["methodologies"]),
+        layers=cfg["layers"],
+        inputs=cfg["inputs"],
+        window=cfg["window"],
+        model=cfg["lstm"],
+        train=TrainConfig(**cfg["training"], seed=0),
+    )
 
 
 @dataclass(frozen=True)
