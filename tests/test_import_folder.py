@@ -52,7 +52,9 @@ def _write_bvh(path: Path, subject: str, session: str, *, events: bool = True) -
     angles = pd.DataFrame({c: np.interp(t125, t, rec.samples[c]) for c in ARM_ANGLES})
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(angles_to_bvh(angles, frame_time_s=0.008, fingers=False))
-    path.with_suffix(".json").write_text(json.dumps(rec.meta))
+    path.with_suffix(".json").write_text(
+        json.dumps({**rec.meta, "fs_hz": 125.0})
+    )  # the export's rate
     if events:
         rec.events.to_csv(path.with_suffix(".events.csv"), index=False)
     return rec.meta

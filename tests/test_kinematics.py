@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from synergy_elbow import kinematics as k
+from synergy_elbow.angles import ARM_ANGLES
 
 SEG = k.ArmSegments(upper_arm_m=0.30, forearm_m=0.25, hand_m=0.18)
 
@@ -52,7 +53,7 @@ def test_pronation_turns_the_palm_down():
 
 def test_segment_lengths_are_kept_in_any_posture():
     rng = np.random.default_rng(2)
-    angles = {n: rng.uniform(-60, 60, 50) for n in k.ARM_ANGLES}
+    angles = {n: rng.uniform(-60, 60, 50) for n in ARM_ANGLES}
     points = k.arm_points(angles, SEG)
     upper = np.linalg.norm(points["elbow"] - points["shoulder"], axis=-1)
     np.testing.assert_allclose(upper, SEG.upper_arm_m)
