@@ -19,8 +19,8 @@ def test_mean_rmse_is_the_root_of_sklearns_output_averaged_mse():
 
 
 def test_equal_errors_give_the_same_mean_either_way():
-    actual = np.zeros((4, 2))
-    predicted = np.array([[3.0, -3.0], [-3.0, 3.0], [3.0, 3.0], [-3.0, -3.0]])
+    actual = np.array([[0.0, 10.0], [5.0, 20.0], [10.0, 30.0], [15.0, 40.0]])
+    predicted = actual + np.array([[3.0, -3.0], [-3.0, 3.0], [3.0, 3.0], [-3.0, -3.0]])
     s = score(actual, predicted)
     assert s["rmse_deg.mean"] == pytest.approx(3.0) == s["rmse_deg.el_x"] == s["rmse_deg.el_y"]
 
