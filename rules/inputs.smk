@@ -1,0 +1,135 @@
+# Input functions of the study stages (snakemake's linter keeps functions out of the rule
+# files); each study's names and config slices sit atop its own .smk, which these read when
+# called.
+
+
+# --- study 1: input functions (its names and config slices atop rules/study1.smk) ----------
+
+
+def cross_subject_inputs():
+    """Every subject's transferred models, feature scaling, synergy weights and test
+    movements, named ``<kind>_<subject>``."""
+    cs, pre = S1["cross_subject"], f"results/preprocess/{S1['protocol']}"
+    files = {}
+    for s in S1_SUBJECTS:
+        files[f"models_{s}"] = [
+            f"results/study1/{s}/models/{names1.model_name(m, cs['layers'], i)}.pt"
+            for m in S1["methodologies"]
+            for i in cs["inputs"]
+        ]
+        files[f"feature_scaling_{s}"] = f"results/study1/{s}/feature_scaling.parquet"
+        files[f"weights_{s}"] = (
+            f"results/synergies/{S1['protocol']}/{s}/weights.parquet"
+        )
+        files[f"test_{s}"] = f"{pre}/{s}/{S1['test_session']}.movements.parquet"
+    return files
+
+
+def study1_inputs(wildcards):
+    """A study-1 subject's averages, scaling, synergy weights and test (and train) movements."""
+    base = f"results/preprocess/{S1['protocol']}/{wildcards.subject}"
+    files = {
+        "averages": f"{base}/averages.parquet",
+        "scaling": f"{base}/scaling.parquet",
+        "weights": f"results/synergies/{S1['protocol']}/{wildcards.subject}/weights.parquet",
+        "test": f"{base}/{S1['test_session']}.movements.parquet",
+    }
+    if S1["train_on"] == "movements":
+        files["train"] = f"{base}/{S1_TRAIN_CFG['train_session']}.movements.parquet"
+    return files
+
+
+# --- study 2: input functions (its names and config slices atop rules/study2.smk) ----------
+
+
+def study2_inputs(wildcards):
+    """A study-2 model's training tables (``names.training_sources``) and the test movements
+    of whom it is tested on."""
+    session = {DRL_SUBJECT: DRL_SESSION}
+    files = {}
+    for table, whose in training_sources(wildcards.model, S2_SUBJECTS).items():
+        if table == "averages":
+            files[table] = [f"{S2_PRE}/{s}/averages.parquet" for s in whose]
+        else:
+            (s,) = whose
+            files[table] = f"{S2_PRE}/{s}/{session.get(s, S2_TRAIN)}.movements.parquet"
+    files["test"] = [
+        f"{S2_PRE}/{s}/{S2['test_session']}.movements.parquet"
+        for s in evaluated_on(wildcards.model, S2_SUBJECTS)
+    ]
+    return files
+
+
+# --- study 3: input functions (its names and config slices atop rules/study3.smk) ----------
+
+
+def s3_movements(subject, sessions=None):
+    """A study-3 subject's movements of the given (default: train and test) sessions."""
+    return [
+        f"results/preprocess/{S3['protocol']}/{subject}/{k}.movements.parquet"
+        for k in sessions or S3_SESSIONS
+    ]
+
+
+def s3_meta(subject):
+    """A study-3 subject's recording sidecar (arm segments and target positions)."""
+    return f"{RAW}/{S3['protocol']}/{subject}/{S3_TRAIN_SESSION}.json"
+
+
+def s3_export_movements():
+    """Movements the exported models are checked on: the first amputee's, else a subject's."""
+    who = (S3_AMPUTEES or S3_SUBJECTS or ["none"])[0]
+    return s3_movements(who, [S3_TRAIN_SESSION])[0]
+
+
+def s3_recording(subject, session):
+    """A study-3 subject's raw recording (what a live stream would carry)."""
+    from types import SimpleNamespace
+
+    keys = SimpleNamespace(protocol=S3["protocol"], subject=subject, session=session)
+    return raw_recording(keys)["recording"]
+
+
+def s3_export_sources():
+    """Model files of the exports: trained on the configured input filter; the ensemble's
+    first member is its export's own model."""
+    folder = S3_MODEL_DIR[S3_LIVE["train_filter"]]
+    files = {f"model_{n}": f"{folder}/{n}.pt" for n in S3["export"]}
+    for m in S3_MEMBERS:
+        files[f"member_{m}"] = (
+            f"results/study3/live/ensemble/{S3_LIVE['train_filter']}/"
+            f"{S3_ENSEMBLE['model']}_m{m}.pt"
+        )
+    return files
+
+
+def s3_live_subjects(names, session, sessions=None):
+    """Named inputs of subjects streamed through the live path: the raw recording of
+    ``session``, the movements of ``sessions`` (default all) and the sidecar of each."""
+    files = {}
+    for s in names:
+        files[f"recording_{s}"] = s3_recording(s, session)
+        files[f"movements_{s}"] = s3_movements(s, sessions)
+        files[f"meta_{s}"] = s3_meta(s)
+    return files
+
+
+def s3_subject_inputs(names, prefix="", pmodels=False):
+    """Named inputs of subjects' movements (train and test sessions) and sidecars,
+    ``<prefix>movements_<subject>`` and ``<prefix>meta_<subject>``; with ``pmodels`` also
+    their P-Models, ``pmodels_<subject>``."""
+    files = {}
+    for s in names:
+        files[f"{prefix}movements_{s}"] = s3_movements(s)
+        files[f"{prefix}meta_{s}"] = s3_meta(s)
+        if pmodels:
+            files[f"pmodels_{s}"] = [
+                f"results/study3/pmodels/{s}/{i}.pt" for i in S3_INPUTS
+            ]
+    return files
+
+
+def s3_healthy_inputs():
+    """The able-bodied subjects' movements and sidecars, named ``healthy_<kind>_<subject>``
+    (the amputee's fingertip paths are compared with their average)."""
+    return s3_subject_inputs(S3_SUBJECTS, prefix="healthy_")
