@@ -27,6 +27,17 @@ include: "rules/closed_loop.smk"
 
 onstart:
     tracking.init_store()
+    tracking.flush_spool()
+
+
+# Jobs spool their MLflow runs (an MLflow import costs a job more CPU than most jobs' own
+# work); the runs are logged here, in one process, when the workflow ends.
+onsuccess:
+    tracking.flush_spool()
+
+
+onerror:
+    tracking.flush_spool()
 
 
 rule all:

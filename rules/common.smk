@@ -24,7 +24,9 @@ SYNTHETIC = config["data"]["source"] == "synthetic"
 VARIANTS = list(config["synergies"]["variants"])
 IMPORT_OPTIONS = load_options(config["data"]["importer"])
 
-tracking.configure_environment(config["mlflow"], os.getcwd())
+tracking.configure_environment(
+    config["mlflow"], os.getcwd(), spool=Path("results/mlflow/spool").resolve()
+)
 
 
 wildcard_constraints:

@@ -27,6 +27,7 @@ def store(tmp_path, monkeypatch):
         tracking.ENV_PREFIX,
         tracking.ENV_ENABLED,
         tracking.ENV_INVOCATION,
+        tracking.ENV_SPOOL,
     ):
         monkeypatch.delenv(key, raising=False)
     uri = tracking.configure_environment({"experiment_prefix": "t"}, tmp_path, invocation="inv-1")
@@ -170,3 +171,83 @@ def test_experiments_are_model_training_ones_with_a_description(store):
     client.delete_experiment_tag(old, "mlflow.experimentKind")
     tracking.init_store()
     assert client.get_experiment(old).tags["mlflow.experimentKind"] == "custom_model_development"
+
+
+SPOOLED_JOB = textwrap.dedent(
+    """
+    import sys
+    from pathlib import Path
+    from synergy_elbow import tracking
+
+    figure = Path(sys.argv[1])
+    tracking.log_run(
+        stage="study1", rule="grid", wildcards={"subject": "S01"}, params={"lstm": {"units": 32}},
+        metrics={"rmse": 2.5}, artifacts=[figure], series={"loss": [(1, 0.5), (2, 0.25)]},
+        children=[tracking.ChildRun("m1", params={"i": 1}, metrics={"rmse": 2.0},
+                                    artifacts=[figure])],
+    )
+    figure.unlink()  # the run's copy is in the spool
+
+    class Smk:
+        rule, log, wildcards = "train_study1", ["results/logs/study1/x/S02.log"], {"subject": "S02"}
+
+    def fail(smk):
+        raise ValueError("S02.csv, line 3: 2 fields, expected 9")
+
+    try:
+        tracking.run_script(fail, Smk())
+    except ValueError:
+        pass
+    assert "mlflow" not in sys.modules, "a spooling job must not import MLflow"
+    """
+)
+
+
+def test_spooled_runs_are_logged_by_the_flush_as_direct_ones(store, tmp_path, monkeypatch):
+    spool = tmp_path / "spool"
+    monkeypatch.setenv(tracking.ENV_SPOOL, str(spool))
+    figure = tmp_path / "bars.png"
+    figure.write_bytes(b"png")
+    done = subprocess.run(
+        [sys.executable, "-c", SPOOLED_JOB, str(figure)],
+        env=os.environ.copy(),
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert len(tracking.pending(spool)) == 2
+    (spool / ".half-written.tmp").mkdir()  # a killed job's temporary folder is not a record
+    assert tracking.flush_spool(spool) == 2
+    assert tracking.pending(spool) == []
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(store)
+    experiment = client.get_experiment_by_name("t-study1")
+    runs = {r.info.run_name: r for r in client.search_runs([experiment.experiment_id])}
+    assert set(runs) == {"grid-S01", "m1", "train_study1-S02"}
+    parent, child, failed = runs["grid-S01"], runs["m1"], runs["train_study1-S02"]
+    assert parent.data.params == {"lstm.units": "32"} and parent.data.metrics["rmse"] == 2.5
+    assert parent.data.tags["wildcard.subject"] == "S01"
+    assert parent.data.tags["invocation"] == "inv-1"
+    assert child.data.tags["mlflow.parentRunId"] == parent.info.run_id
+    assert child.data.metrics == {"rmse": 2.0}
+    for run in (parent, child):
+        names = [a.path for a in client.list_artifacts(run.info.run_id)]
+        assert names == ["bars.png"]
+    history = client.get_metric_history(parent.info.run_id, "loss")
+    assert sorted((m.step, m.value) for m in history) == [(1, 0.5), (2, 0.25)]
+    assert parent.info.start_time < parent.info.end_time  # the job's start, not the flush's
+    assert failed.info.status == "FAILED"
+    assert failed.data.tags["error"] == "ValueError: S02.csv, line 3: 2 fields, expected 9"
+    assert [a.path for a in client.list_artifacts(failed.info.run_id)] == ["error.txt"]
+
+
+def test_a_record_that_cannot_be_logged_stays_for_the_next_flush(store, tmp_path, monkeypatch):
+    spool = tmp_path / "spool"
+    monkeypatch.setenv(tracking.ENV_SPOOL, str(spool))
+    tracking.log_run(stage="data", rule="good")
+    tracking.log_run(stage="data", rule="bad")
+    bad = next(p for p in tracking.pending(spool) if '"bad"' in (p / "record.json").read_text())
+    (bad / "record.json").write_text("{not json")
+    assert tracking.flush_spool(spool) == 1
+    assert tracking.pending(spool) == [bad]

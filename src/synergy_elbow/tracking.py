@@ -8,6 +8,7 @@ starts: MLflow's first schema migration is not safe under concurrent processes.
 
 import logging
 import os
+import tempfile
 import time
 import uuid
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -21,6 +22,8 @@ ENV_URI = "MLFLOW_TRACKING_URI"
 ENV_PREFIX = "SYNERGY_ELBOW_MLFLOW_PREFIX"
 ENV_ENABLED = "SYNERGY_ELBOW_MLFLOW_ENABLED"
 ENV_INVOCATION = "SYNERGY_ELBOW_INVOCATION"
+ENV_SPOOL = "SYNERGY_ELBOW_MLFLOW_SPOOL"
+ENV_JOBSTATS = "SYNERGY_ELBOW_JOBSTATS"
 STAGES = ("data", "preprocess", "synergies", "study1", "study2", "study3")
 # What each experiment holds, shown as its description in the dashboard.
 DESCRIPTIONS = {
@@ -57,9 +60,14 @@ def artifact_root(uri: str) -> str | None:
 
 
 def configure_environment(
-    mlflow_cfg: Mapping[str, Any], root: str | os.PathLike, *, invocation: str | None = None
+    mlflow_cfg: Mapping[str, Any],
+    root: str | os.PathLike,
+    *,
+    invocation: str | None = None,
+    spool: str | os.PathLike | None = None,
 ) -> str:
-    """Export the tracking settings for this process and the jobs it starts; return the URI."""
+    """Export the tracking settings for this process and the jobs it starts; return the URI.
+    With ``spool`` (a folder), jobs write their runs there and ``flush_spool`` logs them."""
     uri = mlflow_cfg.get("tracking_uri") or default_uri(root)
     os.environ[ENV_URI] = uri
     os.environ[ENV_PREFIX] = mlflow_cfg.get("experiment_prefix", "synergy-elbow")
@@ -68,6 +76,8 @@ def configure_environment(
     os.environ.setdefault(
         ENV_INVOCATION, invocation or time.strftime("%Y%m%dT%H%M%S-") + uuid.uuid4().hex[:8]
     )
+    if spool is not None:
+        os.environ[ENV_SPOOL] = str(Path(spool).resolve())
     return uri
 
 
@@ -160,30 +170,180 @@ def process_start_ms() -> int:
 _IMPORTED_MS = int(time.time() * 1000)
 
 
-def _fill_run(
-    client, run_id: str, run_name: str, params, metrics, artifacts, series=None, status="FINISHED"
-) -> None:
+def _fill_run(client, run_id: str, record: Mapping[str, Any]) -> None:
     from mlflow.entities import Metric, Param, RunTag
 
-    now = int(time.time() * 1000)
-    batch_metrics = [Metric(k, float(v), now, 0) for k, v in (metrics or {}).items()]
-    for key, points in (series or {}).items():
-        batch_metrics += [Metric(key, float(v), now, int(step)) for step, v in points]
-    batch_params = [Param(k, v) for k, v in _flatten(params or {}).items()]
+    at = int(record["end_ms"])
+    batch_metrics = [Metric(k, float(v), at, 0) for k, v in record["metrics"].items()]
+    for key, points in record.get("series", {}).items():
+        batch_metrics += [Metric(key, float(v), at, int(step)) for step, v in points]
+    batch_params = [Param(k, v) for k, v in record["params"].items()]
     for start in range(0, max(len(batch_params), len(batch_metrics), 1), 100):
         _retry(
             lambda s=start: client.log_batch(
                 run_id,
                 metrics=batch_metrics[s : s + 100],
                 params=batch_params[s : s + 100],
-                tags=[RunTag("mlflow.runName", run_name)] if s == 0 else [],
+                tags=[RunTag("mlflow.runName", record["run_name"])] if s == 0 else [],
             ),
             "log_batch",
         )
-    for path in artifacts:
+    for path in record["artifacts"]:
         client.log_artifact(run_id, str(path))
-    end = int(time.time() * 1000)
-    _retry(lambda: client.set_terminated(run_id, status, end_time=end), "set_terminated")
+    status = record["status"]
+    _retry(lambda: client.set_terminated(run_id, status, end_time=at), "set_terminated")
+
+
+def _ingest(client, record: Mapping[str, Any]) -> str:
+    """Create one rule's run (and its children) from a record; return the run id."""
+    name = experiment_name(record["stage"])
+    experiment = _retry(lambda: client.get_experiment_by_name(name), "lookup")
+    if experiment is None:
+        init_store([record["stage"]])
+        experiment = client.get_experiment_by_name(name)
+    run = _retry(
+        lambda: client.create_run(
+            experiment.experiment_id,
+            run_name=record["run_name"],
+            tags=record["tags"],
+            start_time=int(record["start_ms"]),
+        ),
+        "create_run",
+    )
+    run_id = run.info.run_id
+    for child in record["children"]:
+        child_tags = {**child["tags"], "mlflow.parentRunId": run_id}
+        created = _retry(
+            lambda t=child_tags, c=child: client.create_run(
+                experiment.experiment_id,
+                run_name=c["run_name"],
+                tags=t,
+                start_time=int(record["end_ms"]),
+            ),
+            "create_run",
+        )
+        _fill_run(client, created.info.run_id, {**record, **child, "series": {}})
+    _fill_run(client, run_id, record)
+    return run_id
+
+
+def _record(
+    stage: str,
+    rule: str,
+    wildcards: Mapping[str, Any] | None,
+    extra_tags: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
+    wildcards = dict(wildcards or {})
+    tags = {"rule": rule, "stage": stage, "invocation": os.environ.get(ENV_INVOCATION, "")}
+    tags.update(extra_tags or {})
+    tags.update({f"wildcard.{k}": str(v) for k, v in wildcards.items()})
+    return {
+        "stage": stage,
+        "run_name": "-".join([rule, *(str(v) for v in wildcards.values())]),
+        "tags": tags,
+        "params": {},
+        "metrics": {},
+        "series": {},
+        "artifacts": [],
+        "children": [],
+        "start_ms": process_start_ms(),
+        "end_ms": int(time.time() * 1000),
+        "status": "FINISHED",
+    }
+
+
+# --- the spool: jobs write records, the workflow's own process logs them -----------------
+#
+# Importing MLflow and opening its store costs a job about 2.7 s of CPU, more than most jobs'
+# own work. Under the workflow each job therefore writes its run as a record (JSON and copies
+# of its artifacts) into the spool folder, and the Snakefile's onsuccess/onerror handlers log
+# every record in one process (``flush_spool``). A record is made in a temporary folder and
+# renamed into place, so a killed job leaves none half-written; a record that fails to log
+# stays for the next flush.
+
+
+def _spool_dir() -> Path | None:
+    folder = os.environ.get(ENV_SPOOL)
+    return Path(folder) if folder else None
+
+
+def _spool(folder: Path, record: dict[str, Any], files: Sequence[Path]) -> str:
+    """Write ``record`` with copies of its artifact ``files`` (record["artifacts"] holds
+    their indices, children's too) into ``folder``; return the record's name."""
+    import json
+    import shutil
+
+    folder.mkdir(parents=True, exist_ok=True)
+    name = f"{record['end_ms']:013d}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=folder))
+    try:
+        for i, path in enumerate(files):
+            target = tmp / "files" / str(i) / Path(path).name
+            target.parent.mkdir(parents=True)
+            shutil.copyfile(path, target)
+        (tmp / "record.json").write_text(json.dumps(record))
+        os.replace(tmp, folder / name)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return name
+
+
+def _submit(record: dict[str, Any]) -> str:
+    """Log ``record`` now, or spool it when the workflow asks for that; its artifact lists
+    hold paths."""
+    folder = _spool_dir()
+    if folder is None:
+        return _ingest(_client(), record)
+    files: list[Path] = []
+
+    def index(paths: Iterable[str | os.PathLike]) -> list[int]:
+        start = len(files)
+        files.extend(Path(p) for p in paths)
+        return list(range(start, len(files)))
+
+    spooled = {**record, "artifacts": index(record["artifacts"])}
+    spooled["children"] = [{**c, "artifacts": index(c["artifacts"])} for c in record["children"]]
+    return _spool(folder, spooled, files)
+
+
+def pending(folder: str | os.PathLike | None = None) -> list[Path]:
+    """The complete records waiting in the spool, oldest first."""
+    root = Path(folder) if folder is not None else _spool_dir()
+    if root is None or not root.is_dir():
+        return []
+    return sorted(p for p in root.iterdir() if not p.name.startswith(".") and p.is_dir())
+
+
+def flush_spool(folder: str | os.PathLike | None = None) -> int:
+    """Log every spooled record to MLflow and remove it; return how many were logged. A
+    record that cannot be logged stays, with a warning (the results on disk are the truth:
+    a dashboard problem never fails the workflow). Imports MLflow only if there is work."""
+    import json
+    import shutil
+
+    records = pending(folder)
+    if not records or not enabled():
+        return 0
+    client = _client()
+    done = 0
+    for path in records:
+        try:
+            record = json.loads((path / "record.json").read_text())
+
+            def resolve(indices: list[int], path: Path = path) -> list[Path]:
+                return [next((path / "files" / str(i)).iterdir()) for i in indices]
+
+            record["artifacts"] = resolve(record["artifacts"])
+            for child in record["children"]:
+                child["artifacts"] = resolve(child["artifacts"])
+            _ingest(client, record)
+        except Exception as err:
+            log.warning("MLflow: could not log the spooled run %s (%s)", path.name, err)
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        done += 1
+    return done
 
 
 def log_run(
@@ -197,42 +357,29 @@ def log_run(
     children: Iterable[ChildRun] = (),
     series: Mapping[str, Iterable[tuple[int, float]]] | None = None,
 ) -> str | None:
-    """Log one finished run for a rule, with optional nested child runs; return its id
-    (``None`` when tracking is off). ``series``: metrics with a history, name -> (step,
-    value) pairs (a learning curve)."""
+    """Log one finished run for a rule, with optional nested child runs; return its id, or
+    the spool record's name under the workflow (``None`` when tracking is off). ``series``:
+    metrics with a history, name -> (step, value) pairs (a learning curve)."""
     if not enabled():
         return None
-    client = _client()
-    wildcards = dict(wildcards or {})
-    experiment = _retry(lambda: client.get_experiment_by_name(experiment_name(stage)), "lookup")
-    if experiment is None:
-        init_store([stage])
-        experiment = client.get_experiment_by_name(experiment_name(stage))
-    tags = {"rule": rule, "stage": stage, "invocation": os.environ.get(ENV_INVOCATION, "")}
-    tags.update({f"wildcard.{k}": str(v) for k, v in wildcards.items()})
-    run_name = "-".join([rule, *(str(v) for v in wildcards.values())])
-    start = process_start_ms()
-    run = _retry(
-        lambda: client.create_run(
-            experiment.experiment_id, run_name=run_name, tags=tags, start_time=start
-        ),
-        "create_run",
+    record = _record(stage, rule, wildcards)
+    record.update(
+        params=_flatten(params or {}),
+        metrics={k: float(v) for k, v in (metrics or {}).items()},
+        series={k: [(int(s), float(v)) for s, v in pts] for k, pts in (series or {}).items()},
+        artifacts=[str(p) for p in artifacts],
     )
-    run_id = run.info.run_id
-    for child in children:
-        child_tags = {**tags, **{k: str(v) for k, v in child.tags.items()}}
-        child_tags["mlflow.parentRunId"] = run_id
-        created = _retry(
-            lambda t=child_tags, c=child: client.create_run(
-                experiment.experiment_id, run_name=c.name, tags=t
-            ),
-            "create_run",
-        )
-        _fill_run(
-            client, created.info.run_id, child.name, child.params, child.metrics, child.artifacts
-        )
-    _fill_run(client, run_id, run_name, params, metrics, artifacts, series)
-    return run_id
+    record["children"] = [
+        {
+            "run_name": child.name,
+            "tags": {**record["tags"], **{k: str(v) for k, v in child.tags.items()}},
+            "params": _flatten(child.params),
+            "metrics": {k: float(v) for k, v in child.metrics.items()},
+            "artifacts": [str(p) for p in child.artifacts],
+        }
+        for child in children
+    ]
+    return _submit(record)
 
 
 def log_failure(
@@ -243,48 +390,61 @@ def log_failure(
     own error is the one that matters)."""
     if not enabled():
         return None
-    import tempfile
     import traceback
 
     try:
-        client = _client()
-        experiment = client.get_experiment_by_name(experiment_name(stage))
-        if experiment is None:
-            init_store([stage])
-            experiment = client.get_experiment_by_name(experiment_name(stage))
-        wildcards = dict(wildcards or {})
         message = f"{type(error).__name__}: {error}"
-        tags = {
-            "rule": rule,
-            "stage": stage,
-            "invocation": os.environ.get(ENV_INVOCATION, ""),
-            "error": message[:5000],
-            **{f"wildcard.{k}": str(v) for k, v in wildcards.items()},
-        }
-        run_name = "-".join([rule, *(str(v) for v in wildcards.values())])
-        run = _retry(
-            lambda: client.create_run(
-                experiment.experiment_id,
-                run_name=run_name,
-                tags=tags,
-                start_time=process_start_ms(),
-            ),
-            "create_run",
-        )
+        record = _record(stage, rule, wildcards, {"error": message[:5000]})
+        record["status"] = "FAILED"
         with tempfile.TemporaryDirectory() as tmp:
-            text = "".join(traceback.format_exception(error))
             path = Path(tmp) / "error.txt"
-            path.write_text(text)
-            _fill_run(client, run.info.run_id, run_name, {}, {}, [path], status="FAILED")
-        return run.info.run_id
+            path.write_text("".join(traceback.format_exception(error)))
+            record["artifacts"] = [str(path)]
+            return _submit(record)
     except Exception as err:  # the dashboard is a mirror: never mask the job's error
         log.warning("MLflow: could not record the failure of %s (%s)", rule, err)
         return None
 
 
+# --- job statistics for the whole-run benchmark ------------------------------------------
+
+
+def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
+    """With ``SYNERGY_ELBOW_JOBSTATS`` set (bench/bench_full.py sets it), one JSON file per
+    job: its rule, wildcards, files, process start, when its own work began (after the
+    interpreter start and the imports: the fixed cost), end, and CPU seconds."""
+    folder = os.environ.get(ENV_JOBSTATS)
+    if not folder:
+        return
+    import json
+
+    times = os.times()
+    stats = {
+        "rule": smk.rule,
+        "wildcards": {k: str(v) for k, v in smk.wildcards.items()},
+        "input": [str(p) for p in smk.input],
+        "output": [str(p) for p in smk.output],
+        "start_ms": process_start_ms(),
+        "main_ms": main_ms,
+        "end_ms": int(time.time() * 1000),
+        "cpu_s": times.user + times.system + times.children_user + times.children_system,
+        "cpu_before_main_s": _CPU_AT_MAIN[0],
+        "status": status,
+    }
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    name = f"{smk.rule}-{os.getpid()}-{uuid.uuid4().hex[:6]}.json"
+    (Path(folder) / name).write_text(json.dumps(stats))
+
+
+_CPU_AT_MAIN = [0.0]
+
+
 def run_script(main: Callable[[Any], None], smk: Any) -> None:
     """Run a rule script's ``main(snakemake)``; a failure is mirrored as a FAILED run (stage
     from the rule's log path ``results/logs/<stage>/...``) and then raised as it was."""
+    main_ms = int(time.time() * 1000)
+    times = os.times()
+    _CPU_AT_MAIN[0] = times.user + times.system
     try:
         main(smk)
     except BaseException as err:
@@ -292,4 +452,6 @@ def run_script(main: Callable[[Any], None], smk: Any) -> None:
         stage = parts[parts.index("logs") + 1] if "logs" in parts[:-1] else "data"
         wildcards = {k: v for k, v in smk.wildcards.items()}
         log_failure(stage=stage, rule=smk.rule, wildcards=wildcards, error=err)
+        _write_job_stats(smk, main_ms, "failed")
         raise
+    _write_job_stats(smk, main_ms, "ok")
