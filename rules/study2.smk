@@ -36,6 +36,9 @@ rule train_sac:
         "results/benchmarks/study2/train_sac.tsv"
     conda:
         "../envs/study2.yaml"
+    # the longest job and the head of the longest chain (SAC -> DRL-Data -> scenario B):
+    # it starts at once, not after the cohort (bench/bench_full.py's critical path)
+    priority: 100
     threads: 1
     resources:
         mem_mb=3000,
@@ -67,6 +70,7 @@ rule rollout_drl:
         "results/logs/study2/rollout_drl.log",
     conda:
         "../envs/study2.yaml"
+    priority: 100
     threads: 1
     resources:
         mem_mb=2000,

@@ -69,3 +69,47 @@ def test_spec_rejects_bad_values(bad):
 def test_from_dict_rejects_unknown_keys():
     with pytest.raises(ValueError, match="unknown"):
         ModelSpec.from_dict({"kind": "lstm", "n_inputs": 2, "n_outputs": 1, "units": 3})
+
+
+def _unrolled_lstm_flops(lstm: torch.nn.LSTM, x: torch.Tensor) -> int:
+    """The FLOPs torch's counter finds in the same LSTM written as per-step matrix products."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    with FlopCounterMode(display=False) as counter:
+        inp = x
+        for layer in range(lstm.num_layers):
+            w_ih, w_hh = getattr(lstm, f"weight_ih_l{layer}"), getattr(lstm, f"weight_hh_l{layer}")
+            h = torch.zeros(x.shape[0], lstm.hidden_size)
+            c = torch.zeros_like(h)
+            outs = []
+            for t in range(inp.shape[1]):
+                i, f, g, o = (inp[:, t] @ w_ih.T + h @ w_hh.T).chunk(4, dim=1)
+                c = f.sigmoid() * c + i.sigmoid() * g.tanh()
+                h = o.sigmoid() * c.tanh()
+                outs.append(h)
+            inp = torch.stack(outs, dim=1)
+    return counter.get_total_flops()
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        ModelSpec("lstm", 3, 2, hidden_size=32, num_layers=2),
+        ModelSpec("lstm", 6, 2, hidden_size=32, num_layers=3),
+        ModelSpec("cnn_lstm", 12, 2, conv_channels=32, kernel_size=3, lstm_hidden=64),
+    ],
+)
+def test_forward_flops_match_torchs_counter(spec):
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from synergy_elbow.models import forward_flops
+
+    model, batch = build_model(spec, seed=0), 5
+    x = torch.randn(batch, 10, spec.n_inputs)
+    with FlopCounterMode(display=False) as counter:  # counts convolutions and linears, not LSTMs
+        model(x)
+    seq = x
+    if spec.kind == "cnn_lstm":
+        seq = torch.relu(model.conv(x.transpose(1, 2))).transpose(1, 2)
+    expected = counter.get_total_flops() + _unrolled_lstm_flops(model.lstm, seq)
+    assert forward_flops(spec, 10) * batch == expected

@@ -11,6 +11,7 @@ A ``ModelSpec`` names the architecture and its sizes; it is what is saved next t
 weights, so that a model file can be rebuilt without the code that trained it.
 """
 
+import weakref
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Literal
 
@@ -133,26 +134,60 @@ class ModelSpec:
         return cls(**data)
 
 
+SPECS: "weakref.WeakKeyDictionary[nn.Module, ModelSpec]" = weakref.WeakKeyDictionary()
+"""The spec each model of ``build_model`` was built from (for counting its work, ``train.WORK``)."""
+
+
 def build_model(spec: ModelSpec, *, seed: int | None = None) -> nn.Module:
     """A freshly initialised model for ``spec``; with ``seed`` the initial weights depend on
     it alone (the global torch RNG is left untouched)."""
     with torch.random.fork_rng(devices=[]):
         if seed is not None:
             torch.manual_seed(seed)
-        if spec.kind == "lstm":
-            return LSTMRegressor(
-                spec.n_inputs,
-                spec.n_outputs,
-                hidden_size=spec.hidden_size,
-                num_layers=spec.num_layers,
-                dropout=spec.dropout,
-            )
-        return CNNLSTMRegressor(
+        model = _build(spec)
+    SPECS[model] = spec
+    return model
+
+
+def _build(spec: ModelSpec) -> nn.Module:
+    if spec.kind == "lstm":
+        return LSTMRegressor(
             spec.n_inputs,
             spec.n_outputs,
-            conv_channels=spec.conv_channels,
-            kernel_size=spec.kernel_size,
-            lstm_hidden=spec.lstm_hidden,
-            lstm_layers=spec.lstm_layers,
+            hidden_size=spec.hidden_size,
+            num_layers=spec.num_layers,
             dropout=spec.dropout,
         )
+    return CNNLSTMRegressor(
+        spec.n_inputs,
+        spec.n_outputs,
+        conv_channels=spec.conv_channels,
+        kernel_size=spec.kernel_size,
+        lstm_hidden=spec.lstm_hidden,
+        lstm_layers=spec.lstm_layers,
+        dropout=spec.dropout,
+    )
+
+
+def _lstm_flops(n_in: int, hidden: int, layers: int, steps: int) -> float:
+    # Per step and layer the gates are W_ih x + W_hh h: (4h x in) and (4h x h) matrix-vector
+    # products, 2 FLOPs per multiply-add.
+    total = 0.0
+    for layer in range(layers):
+        width = n_in if layer == 0 else hidden
+        total += 2.0 * 4 * hidden * (width + hidden) * steps
+    return total
+
+
+def forward_flops(spec: ModelSpec, window: int) -> float:
+    """FLOPs of one window's forward pass, from the layer shapes: the matrix products of the
+    convolution, the LSTM gates and the head (2 per multiply-add); biases, activations and
+    the elementwise gate arithmetic are left out (a few per cent at these sizes). A training
+    step costs about three forward passes (the backward pass computes the gradients of the
+    inputs and of the weights, one matrix product each)."""
+    if spec.kind == "lstm":
+        body = _lstm_flops(spec.n_inputs, spec.hidden_size, spec.num_layers, window)
+        return body + 2.0 * spec.hidden_size * spec.n_outputs
+    conv = 2.0 * spec.kernel_size * spec.n_inputs * spec.conv_channels * window
+    body = _lstm_flops(spec.conv_channels, spec.lstm_hidden, spec.lstm_layers, window)
+    return conv + body + 2.0 * spec.lstm_hidden * spec.n_outputs

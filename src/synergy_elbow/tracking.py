@@ -8,6 +8,7 @@ starts: MLflow's first schema migration is not safe under concurrent processes.
 
 import logging
 import os
+import sys
 import tempfile
 import time
 import uuid
@@ -423,6 +424,7 @@ def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
         "rule": smk.rule,
         "wildcards": {k: str(v) for k, v in smk.wildcards.items()},
         "input": [str(p) for p in smk.input],
+        "log": [str(p) for p in smk.log],
         "output": [str(p) for p in smk.output],
         "start_ms": process_start_ms(),
         "main_ms": main_ms,
@@ -431,6 +433,9 @@ def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
         "cpu_before_main_s": _CPU_AT_MAIN[0],
         "status": status,
     }
+    trainer = sys.modules.get("synergy_elbow.train")
+    if trainer is not None:
+        stats["work"] = dict(trainer.WORK)
     Path(folder).mkdir(parents=True, exist_ok=True)
     name = f"{smk.rule}-{os.getpid()}-{uuid.uuid4().hex[:6]}.json"
     (Path(folder) / name).write_text(json.dumps(stats))

@@ -26,7 +26,7 @@ from torch import nn
 
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.config import TrainingConfig
-from synergy_elbow.models import ModelSpec, build_model
+from synergy_elbow.models import SPECS, ModelSpec, build_model, forward_flops
 
 Progress = Callable[[int, float, float], None]
 """Called as ``progress(epoch, train_loss, val_loss)`` every ``progress_every`` epochs."""
@@ -36,6 +36,24 @@ _LOG = logging.getLogger(__name__)
 _DEFAULTS = {k: f.default for k, f in TrainingConfig.model_fields.items()}
 WINDOW = 10
 """SPEC §6: the 10 previous time steps (the current one included) predict the current one."""
+
+WORK = {"flops": 0.0, "train_windows": 0, "eval_windows": 0}
+"""What this process's training and prediction computed, counted from the layer shapes
+(``models.forward_flops``; a training window counts three forward passes). The whole-run
+benchmark reads it from the job statistics to set a job's GFLOP/s against the machine's."""
+
+
+def count_work(spec: ModelSpec, window: int, n_train: int, n_eval: int) -> None:
+    """Add ``n_train`` training and ``n_eval`` forward-only windows of ``spec`` to ``WORK``."""
+    WORK["flops"] += forward_flops(spec, window) * (3 * n_train + n_eval)
+    WORK["train_windows"] += n_train
+    WORK["eval_windows"] += n_eval
+
+
+def _count(model: nn.Module, n_train: int, n_eval: int, window: int) -> None:
+    spec = SPECS.get(model)
+    if spec is not None:
+        count_work(spec, window, n_train, n_eval)
 
 
 @dataclass(frozen=True)
@@ -307,6 +325,7 @@ def train_model(
         torch.set_num_threads(threads)
     model.load_state_dict(best_state)
     model.eval()
+    _count(model, len(tr) * len(rows), len(va) * len(rows), X.shape[1])
     history = pd.DataFrame(rows, columns=["epoch", "train_loss", "val_loss"])
     return TrainResult(model, history, best_epoch, len(rows), time.perf_counter() - start)
 
@@ -350,6 +369,8 @@ def predict(model: nn.Module, X: NDArray, *, batch_size: int = 8192) -> NDArray[
     Xa = torch.from_numpy(np.ascontiguousarray(X, dtype=np.float32))
     with torch.inference_mode():
         parts = [model(Xa[i : i + batch_size]) for i in range(0, len(Xa), batch_size)]
+    if len(Xa):
+        _count(model, 0, len(Xa), Xa.shape[1])
     if not parts:
         n_out = _n_outputs(model)
         return np.zeros((0, n_out), dtype=np.float32)

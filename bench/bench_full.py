@@ -1,0 +1,294 @@
+"""The whole default reproduction, timed (issue #15): wall and CPU of the run, per stage, per
+rule and per job, the fixed cost of a job, the critical path, the trainers' GFLOP/s against
+the machine's single-thread sgemm, the no-op re-run, a one-subject change, and the
+summaries' headline RMSEs. Writes ``results/bench/full.json``.
+
+    python bench/bench_full.py                 # the working tree as it is, this venv
+    python bench/bench_full.py --setup         # also time `make setup` (a fresh venv)
+    python bench/bench_full.py --rev f7be2f6   # another commit, for a before/after pair
+
+It copies the tree (tracked and untracked, not ignored files; or ``git archive REV``) into a
+fresh folder and runs ``snakemake --cores N`` there, with ``SYNERGY_ELBOW_JOBSTATS`` set so
+every job writes its own start, end and CPU (``tracking.run_script``; a commit older than
+that gives the totals only). CPU is the run's children's user + system time
+(``getrusage``), the snakemake process included. Run it on a quiet machine: the wall times
+are only as good as the machine is idle.
+"""
+
+import argparse
+import json
+import os
+import re
+import resource
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+from common import cpu_model
+
+ROOT = Path(__file__).resolve().parents[1]
+SUMMARIES = {
+    "study1": "results/study1/summary.md",
+    "study2": "results/study2/summary.md",
+    "study3": "results/study3/summary.md",
+    "closed_loop": "results/study3/closed_loop/summary.md",
+}
+# A table cell's numbers in degrees: "3.99°", "-0.4°".
+DEGREES = re.compile(r"(-?\d+(?:\.\d+)?)\s*°")
+
+
+def copy_tree(dest: Path, rev: str | None) -> str:
+    """The project's files into ``dest``; return what was copied (a commit or "worktree")."""
+    dest.mkdir(parents=True, exist_ok=True)
+    if rev:
+        commit = subprocess.run(
+            ["git", "rev-parse", rev], cwd=ROOT, check=True, capture_output=True, text=True
+        ).stdout.strip()
+        archive = subprocess.run(
+            ["git", "archive", "--format=tar", commit], cwd=ROOT, check=True, capture_output=True
+        ).stdout
+        with tempfile.TemporaryFile() as fh:
+            fh.write(archive)
+            fh.seek(0)
+            with tarfile.open(fileobj=fh) as tar:
+                tar.extractall(dest, filter="data")
+        return commit
+    listed = subprocess.run(
+        ["git", "ls-files", "-z", "-co", "--exclude-standard"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+    ).stdout
+    for name in filter(None, listed.decode().split("\0")):
+        source = ROOT / name
+        if source.is_file():
+            target = dest / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(source.read_bytes())
+            target.chmod(source.stat().st_mode)
+    head = subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=ROOT, check=True, capture_output=True, text=True
+    ).stdout.strip()
+    dirty = subprocess.run(
+        ["git", "status", "--porcelain"], cwd=ROOT, check=True, capture_output=True, text=True
+    ).stdout.strip()
+    return f"{head}{'+worktree' if dirty else ''}"
+
+
+def sgemm_peak(n: int = 2048, repeats: int = 5) -> float:
+    """Single-thread fp32 n x n matrix product in torch, best of ``repeats``, GFLOP/s: the
+    practical peak a one-thread training job can reach on this CPU."""
+    import torch
+
+    torch.set_num_threads(1)
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    torch.mm(a, b)
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        torch.mm(a, b)
+        best = min(best, time.perf_counter() - start)
+    return 2 * n**3 / best / 1e9
+
+
+def timed(cmd: list[str], cwd: Path, env: dict[str, str], log: Path) -> dict:
+    """Run ``cmd``; its wall seconds, its (and its children's) CPU seconds, exit code."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    with log.open("w") as out:
+        rc = subprocess.run(cmd, cwd=cwd, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "rc": rc}
+
+
+def load_jobs(folder: Path) -> list[dict]:
+    jobs = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+    for job in jobs:
+        job["wall_s"] = (job["end_ms"] - job["start_ms"]) / 1000
+        job["fixed_s"] = (job["main_ms"] - job["start_ms"]) / 1000
+        parts = Path(job["log"][0]).parts if job.get("log") else ()
+        job["stage"] = parts[parts.index("logs") + 1] if "logs" in parts[:-1] else "?"
+        job["name"] = "-".join([job["rule"], *job["wildcards"].values()])
+    return jobs
+
+
+def critical_path(jobs: list[dict]) -> list[dict]:
+    """The chain that set the wall time: from the job that ended last, back through the
+    input-making job that ended last, to a job with none."""
+    if not jobs:
+        return []
+    maker = {out: job for job in jobs for out in job["output"]}
+    job = max(jobs, key=lambda j: j["end_ms"])
+    chain = [job]
+    while True:
+        deps = [maker[i] for i in job["input"] if i in maker and maker[i] is not job]
+        if not deps:
+            break
+        job = max(deps, key=lambda j: j["end_ms"])
+        chain.append(job)
+    return chain[::-1]
+
+
+def group(jobs: list[dict], key: str, peak: float) -> dict:
+    out: dict[str, dict] = defaultdict(lambda: {"jobs": 0, "wall_s": 0.0, "cpu_s": 0.0})
+    flops: dict[str, float] = defaultdict(float)
+    for job in jobs:
+        row = out[job[key]]
+        row["jobs"] += 1
+        row["wall_s"] += job["wall_s"]
+        row["cpu_s"] += job["cpu_s"]
+        flops[job[key]] += job.get("work", {}).get("flops", 0.0)
+    for name, row in out.items():
+        row["wall_s"], row["cpu_s"] = round(row["wall_s"], 1), round(row["cpu_s"], 1)
+        if flops[name] > 0:
+            gflops = flops[name] / row["cpu_s"] / 1e9
+            row["gflop"] = round(flops[name] / 1e9, 1)
+            row["gflops_per_cpu_s"] = round(gflops, 2)
+            row["share_of_peak"] = round(gflops / peak, 3)
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]["cpu_s"]))
+
+
+def headline_rmses(workdir: Path) -> dict[str, dict[str, list[float]]]:
+    """Each summary's table rows -> the degrees in its "ours" column (the second cell)."""
+    found: dict[str, dict[str, list[float]]] = {}
+    for study, rel in SUMMARIES.items():
+        path = workdir / rel
+        if not path.exists():
+            continue
+        rows: dict[str, list[float]] = {}
+        for line in path.read_text().splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) < 2 or set(cells[1]) <= set("-: "):
+                continue
+            values = [float(v) for v in DEGREES.findall(cells[1])]
+            if values:
+                rows[cells[0]] = values
+        found[study] = rows
+    return found
+
+
+def change_one_subject(workdir: Path) -> str:
+    """One sample of one P1 subject's recording changed (as a user's corrected file)."""
+    raw = sorted((workdir / "results/data/raw/P1").glob("*/*.csv"))
+    raw = [p for p in raw if not p.name.endswith(".events.csv")]
+    target = raw[0]
+    lines = target.read_text().splitlines()
+    lines[50] = lines[50][:-1] + ("1" if lines[50][-1] != "1" else "2")
+    target.write_text("\n".join(lines) + "\n")
+    return str(target.relative_to(workdir))
+
+
+def summarise(run: dict, jobs: list[dict], peak: float, cores: int) -> dict:
+    job_cpu = sum(j["cpu_s"] for j in jobs)
+    chain = critical_path(jobs)
+    first = min((j["start_ms"] for j in jobs), default=0)
+    return {
+        "jobs": len(jobs),
+        "jobs_cpu_s": round(job_cpu, 1),
+        "snakemake_and_untracked_cpu_s": round(run["cpu_s"] - job_cpu, 1),
+        "cores_busy_share": round(sum(j["wall_s"] for j in jobs) / (cores * run["wall_s"]), 3)
+        if jobs
+        else None,
+        "fixed_cost_per_job": {
+            "mean_wall_s": round(sum(j["fixed_s"] for j in jobs) / max(len(jobs), 1), 3),
+            "mean_cpu_s": round(sum(j["cpu_before_main_s"] for j in jobs) / max(len(jobs), 1), 3),
+            "what": "the job's process start (interpreter, Snakemake preamble, imports) to "
+            "the first line of its main()",
+        },
+        "per_stage": group(jobs, "stage", peak),
+        "per_rule": group(jobs, "rule", peak),
+        "critical_path": [
+            {
+                "job": j["name"],
+                "start_s": round((j["start_ms"] - first) / 1000, 1),
+                "end_s": round((j["end_ms"] - first) / 1000, 1),
+                "wall_s": round(j["wall_s"], 1),
+            }
+            for j in chain
+        ],
+        "critical_path_wall_s": round(sum(j["wall_s"] for j in chain), 1),
+        "slowest_jobs": [
+            {"job": j["name"], "wall_s": round(j["wall_s"], 1), "cpu_s": round(j["cpu_s"], 1)}
+            for j in sorted(jobs, key=lambda j: -j["wall_s"])[:15]
+        ],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rev", help="a commit to measure instead of the working tree")
+    parser.add_argument("--setup", action="store_true", help="time `make setup` (fresh venv)")
+    parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--workdir", type=Path, help="where to run (default: a temp folder)")
+    parser.add_argument("--configfile", type=Path, help="another config (default: the tree's)")
+    parser.add_argument("--no-incremental", action="store_true", help="skip the P1 change")
+    parser.add_argument("--out", type=Path, default=ROOT / "results/bench/full.json")
+    args = parser.parse_args()
+
+    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="bench_full."))
+    source = copy_tree(workdir, args.rev)
+    if args.configfile:
+        (workdir / "config.yaml").write_text(args.configfile.read_text())
+    stats = workdir / "results/bench/jobstats"
+    env = {**os.environ, "SYNERGY_ELBOW_JOBSTATS": str(stats), "PYTHONPATH": str(workdir / "src")}
+    env["MLFLOW_DISABLE_TELEMETRY"] = "true"
+    logs = workdir / "results/bench"
+    logs.mkdir(parents=True, exist_ok=True)
+    result: dict = {
+        "cpu_model": cpu_model(),
+        "cores": args.cores,
+        "source": source,
+        "workdir": str(workdir),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    python = Path(sys.executable)
+    if args.setup:
+        setup = timed(["make", "setup"], workdir, env, logs / "setup.log")
+        result["setup"] = setup
+        python = workdir / ".venv/bin/python"
+    env["PATH"] = f"{python.parent}{os.pathsep}{env['PATH']}"
+    snakemake = [str(python.parent / "snakemake"), "--cores", str(args.cores)]
+
+    result["sgemm_peak_gflops"] = round(sgemm_peak(), 1)
+    run = timed(snakemake, workdir, env, logs / "run.log")
+    jobs = load_jobs(stats)
+    result.update(wall_s=run["wall_s"], cpu_s=run["cpu_s"], rc=run["rc"])
+    if args.setup:
+        result["wall_with_setup_s"] = round(run["wall_s"] + result["setup"]["wall_s"], 1)
+    result.update(summarise(run, jobs, result["sgemm_peak_gflops"], args.cores))
+    result["headline_rmse_deg"] = headline_rmses(workdir)
+    result["sgemm_peak_gflops_after"] = round(sgemm_peak(), 1)
+
+    if run["rc"] == 0:
+        result["noop"] = timed(snakemake, workdir, env, logs / "noop.log")
+        if not args.no_incremental:
+            changed = change_one_subject(workdir)
+            done = set(stats.glob("*.json"))
+            step = timed(snakemake, workdir, env, logs / "incremental.log")
+            new = [json.loads(p.read_text())["rule"] for p in set(stats.glob("*.json")) - done]
+            counts: dict[str, int] = defaultdict(int)
+            for rule in new:
+                counts[rule] += 1
+            step.update(
+                changed=changed,
+                jobs=len(new),
+                rules=dict(sorted(counts.items())),
+                cpu_share_of_full=round(step["cpu_s"] / run["cpu_s"], 4),
+            )
+            result["one_p1_subject_changed"] = step
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(result, indent=2))
+    os.replace(tmp, args.out)
+    print(json.dumps({k: result[k] for k in ("wall_s", "cpu_s", "rc", "jobs")}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""The whole-run benchmark's analysis: critical path, per-rule sums, headline RMSEs."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    import sys
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        spec = importlib.util.spec_from_file_location("bench_full", BENCH / "bench_full.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        sys.path.remove(str(BENCH))
+
+
+def _job(name, start, end, inputs=(), outputs=(), cpu=1.0, flops=0.0, stage="s"):
+    return {
+        "name": name,
+        "rule": name.rstrip("0123456789"),
+        "stage": stage,
+        "start_ms": start * 1000,
+        "end_ms": end * 1000,
+        "wall_s": float(end - start),
+        "cpu_s": cpu,
+        "input": list(inputs),
+        "output": list(outputs),
+        "work": {"flops": flops},
+    }
+
+
+def test_the_critical_path_follows_the_input_that_came_last(bench):
+    jobs = [
+        _job("a", 0, 10, outputs=["a.out"]),
+        _job("slow", 10, 30, inputs=["a.out"], outputs=["slow.out"]),
+        _job("quick", 10, 15, inputs=["a.out"], outputs=["quick.out"]),
+        _job("side", 0, 25, outputs=["side.out"]),
+        _job("end", 30, 40, inputs=["slow.out", "quick.out", "side.out"]),
+    ]
+    assert [j["name"] for j in bench.critical_path(jobs)] == ["a", "slow", "end"]
+
+
+def test_rules_sum_their_jobs_and_set_flops_against_the_peak(bench):
+    jobs = [
+        _job("train1", 0, 10, cpu=10.0, flops=50e9),
+        _job("train2", 0, 10, cpu=10.0, flops=50e9),
+        _job("plot", 0, 2, cpu=2.0),
+    ]
+    rules = bench.group(jobs, "rule", peak=10.0)
+    assert rules["train"] == {
+        "jobs": 2,
+        "wall_s": 20.0,
+        "cpu_s": 20.0,
+        "gflop": 100.0,
+        "gflops_per_cpu_s": 5.0,
+        "share_of_peak": 0.5,
+    }
+    assert "share_of_peak" not in rules["plot"]
+
+
+def test_headline_rmses_are_the_ours_column_of_the_summaries(bench, tmp_path):
+    summary = tmp_path / "results/study3/summary.md"
+    summary.parent.mkdir(parents=True)
+    summary.write_text(
+        "# Study 3\n\n| measure | ours | source |\n| --- | --- | --- |\n"
+        "| P-Model 3DOF mean RMSE | 3.99° | 5.1° |\n"
+        "| G vs G-AVG 3dof | 7.84° vs 9.48° | similar |\n"
+        "| touches | 42/48 | 8/8 |\n"
+    )
+    assert bench.headline_rmses(tmp_path) == {
+        "study3": {"P-Model 3DOF mean RMSE": [3.99], "G vs G-AVG 3dof": [7.84, 9.48]}
+    }
