@@ -25,6 +25,7 @@ ENV_ENABLED = "SYNERGY_ELBOW_MLFLOW_ENABLED"
 ENV_INVOCATION = "SYNERGY_ELBOW_INVOCATION"
 ENV_SPOOL = "SYNERGY_ELBOW_MLFLOW_SPOOL"
 ENV_JOBSTATS = "SYNERGY_ELBOW_JOBSTATS"
+ENV_PROFILE = "SYNERGY_ELBOW_PROFILE"
 STAGES = ("data", "preprocess", "synergies", "study1", "study2", "study3")
 # What each experiment holds, shown as its description in the dashboard.
 DESCRIPTIONS = {
@@ -444,6 +445,18 @@ def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
 _CPU_AT_MAIN = [0.0]
 
 
+def _profiled(main: Callable[[Any], None], smk: Any, folder: Path) -> None:
+    """``main(smk)`` under cProfile; the stats go to ``folder/<rule>-<pid>.prof``."""
+    import cProfile
+
+    folder.mkdir(parents=True, exist_ok=True)
+    profile = cProfile.Profile()
+    try:
+        profile.runcall(main, smk)
+    finally:
+        profile.dump_stats(folder / f"{smk.rule}-{os.getpid()}.prof")
+
+
 def run_script(main: Callable[[Any], None], smk: Any) -> None:
     """Run a rule script's ``main(snakemake)``; a failure is mirrored as a FAILED run (stage
     from the rule's log path ``results/logs/<stage>/...``) and then raised as it was."""
@@ -451,7 +464,10 @@ def run_script(main: Callable[[Any], None], smk: Any) -> None:
     times = os.times()
     _CPU_AT_MAIN[0] = times.user + times.system
     try:
-        main(smk)
+        if os.environ.get(ENV_PROFILE):  # a developer's question: where does a job's time go
+            _profiled(main, smk, Path(os.environ[ENV_PROFILE]))
+        else:
+            main(smk)
     except BaseException as err:
         parts = Path(smk.log[0]).parts if smk.log else ()
         stage = parts[parts.index("logs") + 1] if "logs" in parts[:-1] else "data"
