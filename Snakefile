@@ -25,19 +25,20 @@ include: "rules/study3.smk"
 include: "rules/closed_loop.smk"
 
 
+# Jobs spool their MLflow runs (an MLflow import costs a job more CPU than most jobs' own
+# work); this process logs them, in the background while jobs run and the rest at the end.
 onstart:
     tracking.init_store()
     tracking.flush_spool()
+    tracking.start_flushing()
 
 
-# Jobs spool their MLflow runs (an MLflow import costs a job more CPU than most jobs' own
-# work); the runs are logged here, in one process, when the workflow ends.
 onsuccess:
-    tracking.flush_spool()
+    tracking.finish_flushing()
 
 
 onerror:
-    tracking.flush_spool()
+    tracking.finish_flushing()
 
 
 rule all:

@@ -251,3 +251,27 @@ def test_a_record_that_cannot_be_logged_stays_for_the_next_flush(store, tmp_path
     (bad / "record.json").write_text("{not json")
     assert tracking.flush_spool(spool) == 1
     assert tracking.pending(spool) == [bad]
+
+
+def test_the_background_flush_logs_while_jobs_run(store, tmp_path, monkeypatch):
+    import time
+
+    spool = tmp_path / "spool"
+    monkeypatch.setenv(tracking.ENV_SPOOL, str(spool))
+    tracking.start_flushing(interval_s=0.2)
+    try:
+        tracking.log_run(stage="data", rule="early", metrics={"x": 1.0})
+        deadline = time.monotonic() + 30
+        while tracking.pending(spool) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert tracking.pending(spool) == []  # logged before the workflow ended
+        tracking.log_run(stage="data", rule="late")
+    finally:
+        tracking.finish_flushing()
+    assert tracking.pending(spool) == []
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(store)
+    experiment = client.get_experiment_by_name("t-data")
+    names = {r.info.run_name for r in client.search_runs([experiment.experiment_id])}
+    assert names == {"early", "late"}

@@ -348,6 +348,53 @@ def flush_spool(folder: str | os.PathLike | None = None) -> int:
     return done
 
 
+class _Flusher:
+    """A daemon thread of the workflow's process that logs the spool every ``interval_s``
+    while jobs run, so the dashboard follows the run and little is left for the end."""
+
+    def __init__(self) -> None:
+        self.thread = None
+        self.stop = None
+
+    def start(self, interval_s: float) -> None:
+        import threading
+
+        if self.thread is not None:
+            return
+        self.stop = threading.Event()
+
+        def loop(stop=self.stop) -> None:
+            while not stop.wait(interval_s):
+                try:
+                    flush_spool()
+                except Exception as err:  # never let the mirror take the workflow down
+                    log.warning("MLflow: spool flush failed (%s)", err)
+
+        self.thread = threading.Thread(target=loop, name="mlflow-spool", daemon=True)
+        self.thread.start()
+
+    def finish(self) -> None:
+        if self.thread is not None:
+            self.stop.set()
+            self.thread.join()
+            self.thread = None
+
+
+_FLUSHER = _Flusher()
+
+
+def start_flushing(interval_s: float = 15.0) -> None:
+    """Log the spool in the background while the workflow runs (Snakefile ``onstart``)."""
+    if enabled() and _spool_dir() is not None:
+        _FLUSHER.start(interval_s)
+
+
+def finish_flushing() -> int:
+    """Stop the background flush and log what is left (``onsuccess``/``onerror``)."""
+    _FLUSHER.finish()
+    return flush_spool()
+
+
 def log_run(
     *,
     stage: str,
