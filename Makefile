@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 export PATH := $(abspath $(BIN)):$(PATH)
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: setup run test lint dashboard report bench
+.PHONY: setup run test lint dashboard report bench bench-full
 
 $(VENV)/.installed: pyproject.toml requirements.lock
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,3 +35,8 @@ report: setup
 
 bench: setup
 	$(BIN)/python bench/bench_foundation.py
+
+# The whole default run in a fresh copy, venv included, timed: results/bench/full.json
+# (about half an hour on 2 cores; run it on a quiet machine).
+bench-full: setup
+	$(BIN)/python bench/bench_full.py --setup
