@@ -262,6 +262,8 @@ study1:
     val_block: 50
     # torch threads per job (one job per core)
     threads: 1
+    # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
+    precision: "auto"
   # cross-subject transfer (SPEC §6)
   cross_subject:
     # depth of the transferred models (SPEC §6: M2)
@@ -362,6 +364,8 @@ study2:
     val_block: 50
     # torch threads per job (one job per core)
     threads: 1
+    # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
+    precision: "auto"
   # Human-Avg training data: mean = the across-subject average movement per target of the other subjects; subjects = each other subject's own averages
   human_avg: "mean"
   # scarce data, augmentation (SPEC §7)
@@ -424,6 +428,8 @@ study3:
     val_block: 50
     # torch threads per job (one job per core)
     threads: 1
+    # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
+    precision: "auto"
   # keep every n-th training window per movement (120 Hz windows share 9 of 10 frames with their neighbour); 1 = all
   train_stride: 3
   # G-Model: training repetitions per target and subject (the first)

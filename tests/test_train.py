@@ -179,3 +179,41 @@ def test_train_model_rejects_nan():
     X[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         fit_model(SPEC, X, Y, TrainConfig(epochs=1))
+
+
+# --- precision ----------------------------------------------------------------------------
+
+
+def test_auto_precision_is_bf16_only_where_the_cpu_has_amx(tmp_path, monkeypatch):
+    from synergy_elbow import train
+
+    for flags, expected in (("fpu avx2 avx512f amx_tile amx_bf16", "bf16"), ("fpu avx2", "fp32")):
+        info = tmp_path / "cpuinfo"
+        info.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
+        real = train.cpu_has_amx
+        monkeypatch.setattr(train, "cpu_has_amx", lambda info=info, real=real: real(str(info)))
+        assert train.resolve_precision("auto") == expected
+        monkeypatch.undo()
+    assert train.resolve_precision("fp32") == "fp32"
+    with pytest.raises(ValueError, match="precision"):
+        train.resolve_precision("fp16")
+
+
+@pytest.mark.parametrize("kind", ["lstm", "cnn_lstm"])
+def test_bf16_training_learns_as_well_as_fp32(kind):
+    rng = np.random.default_rng(1)
+    x = np.convolve(rng.normal(size=900), np.ones(8) / 8, mode="same")[:, None] * 2
+    y = np.roll(x, 3, axis=0)
+    X, Y, index = make_windows([x[3:]], [y[3:]], window=10)
+    spec = ModelSpec(kind, 1, 1, hidden_size=16, lstm_hidden=16, conv_channels=8, dropout=0.0)
+    errors = {}
+    for precision in ("fp32", "bf16"):
+        cfg = TrainConfig(
+            epochs=150, batch_size=128, learning_rate=1e-2, patience=30, seed=0,
+            precision=precision,
+        )  # fmt: skip
+        result = fit_model(spec, X, Y, cfg, index=index)
+        assert next(result.model.parameters()).dtype == torch.float32  # fp32 weights
+        errors[precision] = float(np.mean((predict(result.model, X) - Y) ** 2))
+    assert errors["bf16"] < 0.03 * float(np.var(Y))
+    assert errors["bf16"] < 2 * errors["fp32"] + 1e-3 * float(np.var(Y))

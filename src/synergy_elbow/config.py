@@ -182,6 +182,12 @@ class TrainingConfig(_Strict):
     )
     val_block: int = Field(50, ge=2, description="samples per block of the blocked split")
     threads: int = Field(1, ge=1, description="torch threads per job (one job per core)")
+    precision: Literal["auto", "fp32", "bf16"] = Field(
+        "auto",
+        description="training arithmetic: bf16 = mixed precision (bf16 autocast of the "
+        "forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where "
+        "the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)",
+    )
 
 
 class CrossSubjectConfig(_Strict):

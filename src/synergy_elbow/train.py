@@ -83,6 +83,9 @@ class TrainConfig:
     """Seeds dropout, shuffling and the validation split (and, via ``fit_model``, the init)."""
     threads: int = _DEFAULTS["threads"]
     """``torch.set_num_threads`` while training: one thread per job, one job per core."""
+    precision: str = _DEFAULTS["precision"]
+    """``fp32``, ``bf16`` (autocast of the training forward pass; weights, loss, validation
+    and prediction stay fp32) or ``auto`` (``bf16`` where the CPU has AMX)."""
     progress_every: int = 25
     """Epochs between calls of the ``progress`` callback."""
 
@@ -232,6 +235,31 @@ def _split(
     )
 
 
+_ANNOUNCED: set[str] = set()
+
+
+def cpu_has_amx(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether this CPU has AMX bf16 tiles (Linux ``/proc/cpuinfo`` flags; else False)."""
+    try:
+        with open(cpuinfo) as fh:
+            return any(line.startswith("flags") and "amx_bf16" in line.split() for line in fh)
+    except OSError:
+        return False
+
+
+def resolve_precision(precision: str) -> str:
+    """``auto`` -> ``bf16`` on a CPU with AMX, else ``fp32``; the others as they are.
+
+    Measured on the 2-core Xeon with AMX: a study-2 CNN-LSTM training step (batch 256) took
+    2.3-2.9x less CPU under bf16 autocast, a study-1 LSTM step (32 units) 1.1-1.5x less.
+    Without AMX (the AVX2 machines) bf16 is emulated and slower than fp32, hence ``auto``."""
+    if precision == "auto":
+        return "bf16" if cpu_has_amx() else "fp32"
+    if precision not in ("fp32", "bf16"):
+        raise ValueError(f"precision must be auto, fp32 or bf16, got {precision!r}")
+    return precision
+
+
 def _epoch(
     model: nn.Module,
     opt: torch.optim.Optimizer,
@@ -239,6 +267,7 @@ def _epoch(
     Y: torch.Tensor,
     batch_size: int,
     gen: torch.Generator,
+    bf16: bool = False,
 ) -> float:
     model.train()
     n = len(X)
@@ -250,7 +279,9 @@ def _epoch(
     total = torch.zeros(())
     for b in batches:
         xb, yb = X[b], Y[b]
-        loss = nn.functional.mse_loss(model(xb), yb)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            out = model(xb)
+        loss = nn.functional.mse_loss(out.float(), yb)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -277,8 +308,13 @@ def _fit(
     opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
     rows: list[tuple[int, float, float]] = []
     best, best_epoch, best_state = float("inf"), 0, copy.deepcopy(model.state_dict())
+    precision = resolve_precision(cfg.precision)
+    if precision not in _ANNOUNCED:
+        _ANNOUNCED.add(precision)
+        _LOG.info("training arithmetic: %s (precision %s)", precision, cfg.precision)
+    bf16 = precision == "bf16"
     for epoch in range(1, cfg.epochs + 1):
-        train_loss = _epoch(model, opt, Xt, Yt, cfg.batch_size, gen)
+        train_loss = _epoch(model, opt, Xt, Yt, cfg.batch_size, gen, bf16)
         val_loss = _val_loss(model, Xv, Yv)
         rows.append((epoch, train_loss, val_loss))
         score = train_loss if np.isnan(val_loss) else val_loss
