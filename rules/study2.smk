@@ -96,6 +96,8 @@ rule train_study2:
         reach="results/study2/scores/{model}.reach.parquet",
         predictions="results/study2/scores/{model}.predictions.parquet",
         history="results/study2/scores/{model}.history.parquet",
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     log:
         "results/logs/study2/train_study2/{model}.log",
     benchmark:
