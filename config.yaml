@@ -365,7 +365,7 @@ study2:
     # torch threads per job (one job per core)
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
-    precision: "auto"
+    precision: "fp32"
   # Human-Avg training data: mean = the across-subject average movement per target of the other subjects; subjects = each other subject's own averages
   human_avg: "mean"
   # scarce data, augmentation (SPEC §7)

@@ -39,6 +39,7 @@ SUMMARIES = {
 }
 # A table cell's numbers in degrees: "3.99°", "-0.4°".
 DEGREES = re.compile(r"(-?\d+(?:\.\d+)?)\s*°")
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?")  # a cell of a row labelled "RMSE ... (deg)"
 
 
 def copy_tree(dest: Path, rev: str | None) -> str:
@@ -167,6 +168,8 @@ def headline_rmses(workdir: Path) -> dict[str, dict[str, list[float]]]:
             if len(cells) < 2 or set(cells[1]) <= set("-: "):
                 continue
             values = [float(v) for v in DEGREES.findall(cells[1])]
+            if not values and "RMSE" in cells[0] and "(deg)" in cells[0]:
+                values = [float(v) for v in NUMBER.findall(cells[1])]
             if values:
                 rows[cells[0]] = values
         found[study] = rows

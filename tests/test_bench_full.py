@@ -74,7 +74,12 @@ def test_headline_rmses_are_the_ours_column_of_the_summaries(bench, tmp_path):
         "| P-Model 3DOF mean RMSE | 3.99° | 5.1° |\n"
         "| G vs G-AVG 3dof | 7.84° vs 9.48° | similar |\n"
         "| touches | 42/48 | 8/8 |\n"
+        "| Scenario A RMSE, DRL-Model (deg) | 10.23 | 5.14 |\n"
     )
     assert bench.headline_rmses(tmp_path) == {
-        "study3": {"P-Model 3DOF mean RMSE": [3.99], "G vs G-AVG 3dof": [7.84, 9.48]}
+        "study3": {
+            "P-Model 3DOF mean RMSE": [3.99],
+            "G vs G-AVG 3dof": [7.84, 9.48],
+            "Scenario A RMSE, DRL-Model (deg)": [10.23],
+        }
     }
