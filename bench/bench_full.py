@@ -80,13 +80,15 @@ def copy_tree(dest: Path, rev: str | None) -> str:
     return f"{head}{'+worktree' if dirty else ''}"
 
 
-def sgemm_peak(n: int = 2048, repeats: int = 5) -> float:
-    """Single-thread fp32 n x n matrix product in torch, best of ``repeats``, GFLOP/s: the
-    practical peak a one-thread training job can reach on this CPU."""
+def sgemm_peak(n: int = 2048, repeats: int = 5, dtype: str = "float32") -> float:
+    """Single-thread n x n matrix product in torch, best of ``repeats``, GFLOP/s: with fp32
+    the practical peak a one-thread training job can reach on this CPU (a bf16 job, on AMX,
+    can pass it: ``dtype="bfloat16"`` gives that peak)."""
     import torch
 
     torch.set_num_threads(1)
-    a, b = torch.randn(n, n), torch.randn(n, n)
+    kind = getattr(torch, dtype)
+    a, b = torch.randn(n, n).to(kind), torch.randn(n, n).to(kind)
     torch.mm(a, b)
     best = float("inf")
     for _ in range(repeats):
@@ -259,6 +261,7 @@ def main() -> None:
     snakemake = [str(python.parent / "snakemake"), "--cores", str(args.cores)]
 
     result["sgemm_peak_gflops"] = round(sgemm_peak(), 1)
+    result["bf16_gemm_peak_gflops"] = round(sgemm_peak(dtype="bfloat16"), 1)
     run = timed(snakemake, workdir, env, logs / "run.log")
     jobs = load_jobs(stats)
     result.update(wall_s=run["wall_s"], cpu_s=run["cpu_s"], rc=run["rc"])
