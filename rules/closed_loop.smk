@@ -27,12 +27,12 @@ rule closed_loop_study3:
     output:
         episodes="results/study3/closed_loop/{subject}/episodes.parquet",
         frames="results/study3/closed_loop/{subject}/frames.parquet",
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study3/closed_loop_study3/{subject}.log",
     benchmark:
         "results/benchmarks/study3/closed_loop_study3/{subject}.tsv"
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study3.yaml"
     threads: 1

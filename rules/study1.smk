@@ -43,12 +43,12 @@ rule train_study1:
             category="Study 1",
             subcategory="RMSE of every scenario",
         ),
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study1/train_study1/{subject}.log",
     benchmark:
         "results/benchmarks/study1/train_study1/{subject}.tsv"
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study1.yaml"
     threads: 1

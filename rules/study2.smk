@@ -34,11 +34,11 @@ rule train_sac:
         "results/logs/study2/train_sac.log",
     benchmark:
         "results/benchmarks/study2/train_sac.tsv"
-    conda:
-        "../envs/study2.yaml"
     # the longest job and the head of the longest chain (SAC -> DRL-Data -> scenario B):
     # it starts at once, not after the cohort (bench/bench_full.py's critical path)
     priority: 100
+    conda:
+        "../envs/study2.yaml"
     threads: 1
     resources:
         mem_mb=3000,
@@ -68,9 +68,9 @@ rule rollout_drl:
         ),
     log:
         "results/logs/study2/rollout_drl.log",
+    priority: 100
     conda:
         "../envs/study2.yaml"
-    priority: 100
     threads: 1
     resources:
         mem_mb=2000,
@@ -96,14 +96,14 @@ rule train_study2:
         reach="results/study2/scores/{model}.reach.parquet",
         predictions="results/study2/scores/{model}.predictions.parquet",
         history="results/study2/scores/{model}.history.parquet",
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study2/train_study2/{model}.log",
     benchmark:
         "results/benchmarks/study2/train_study2/{model}.tsv"
     wildcard_constraints:
         model="DRL|(HumanAvg|Sparse|Hybrid)_[A-Za-z0-9-]+",
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study2.yaml"
     threads: 1

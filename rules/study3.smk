@@ -96,12 +96,12 @@ rule train_pmodels_study3:
         history="results/study3/pmodels/{subject}/history.parquet",
         weights="results/study3/pmodels/{subject}/weights.parquet",
         scaling="results/study3/pmodels/{subject}/scaling.parquet",
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study3/train_pmodels_study3/{subject}.log",
     benchmark:
         "results/benchmarks/study3/train_pmodels_study3/{subject}.tsv"
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study3.yaml"
     threads: 1
@@ -153,14 +153,14 @@ rule train_generic_study3:
         models=expand("results/study3/models/{{model}}_{inputs}.pt", inputs=S3_INPUTS),
         training="results/study3/models/{model}.training.parquet",
         history="results/study3/models/{model}.history.parquet",
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study3/train_generic_study3/{model}.log",
     benchmark:
         "results/benchmarks/study3/train_generic_study3/{model}.tsv"
     wildcard_constraints:
         model="g|gavg",
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study3.yaml"
     threads: 1
@@ -307,14 +307,14 @@ rule train_live_generic_study3:
         ),
         training="results/study3/live/models/{model}.training.parquet",
         history="results/study3/live/models/{model}.history.parquet",
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study3/train_live_generic_study3/{model}.log",
     benchmark:
         "results/benchmarks/study3/train_live_generic_study3/{model}.tsv"
     wildcard_constraints:
         model="g|gavg",
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study3.yaml"
     threads: 1
@@ -342,8 +342,6 @@ rule train_member_study3:
     output:
         model="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.pt",
         training="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.training.parquet",
-    # long jobs: started as soon as they can be, so that none is left for the end
-    priority: 20
     log:
         "results/logs/study3/train_member_study3/{filter}/{model}_{inputs}_m{member}.log",
     benchmark:
@@ -353,6 +351,8 @@ rule train_member_study3:
         model="g|gavg",
         inputs="|".join(S3_INPUTS),
         member="[0-9]+",
+    # long jobs: started as soon as they can be, so that none is left for the end
+    priority: 20
     conda:
         "../envs/study3.yaml"
     threads: 1

@@ -1,8 +1,15 @@
-"""Test-session order: ``make test`` runs the suite on two workers (pytest-xdist,
-``--dist loadfile``: a file stays on one worker, so a module's fixtures run once). The
-workflow files are the longest, so they are collected first: one worker starts them at
-once while the other works through the rest."""
+"""Test-session order and placement: ``make test`` runs the suite on two workers
+(pytest-xdist, ``--dist loadgroup``). Every file is one group, so a file stays on one worker
+and its module fixtures run once; the workflow-marked files (the tiny workflow, the local
+SLURM cluster) form one group, since run side by side the SLURM cluster failed to launch
+its jobs ("Resource temporarily unavailable"). That group is the longest, so it is
+collected first: one worker starts it at once while the other works through the rest."""
+
+import pytest
 
 
 def pytest_collection_modifyitems(config, items):
+    for item in items:
+        workflow = item.get_closest_marker("workflow") is not None
+        item.add_marker(pytest.mark.xdist_group("workflow" if workflow else item.path.name))
     items.sort(key=lambda item: 0 if item.get_closest_marker("workflow") else 1)

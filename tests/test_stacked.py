@@ -88,6 +88,7 @@ def test_without_dropout_the_stack_trains_each_model_as_the_one_model_trainer():
         val_fraction=0.2,
         val_block=40,
         seed=11,
+        precision="fp32",  # the stacked trainer is fp32; auto would be bf16 on AMX
     )
     alone = [
         train_model(model, x, y, cfg, index=index)

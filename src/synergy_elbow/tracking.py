@@ -471,9 +471,9 @@ def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
     stats = {
         "rule": smk.rule,
         "wildcards": {k: str(v) for k, v in smk.wildcards.items()},
-        "input": [str(p) for p in smk.input],
-        "log": [str(p) for p in smk.log],
-        "output": [str(p) for p in smk.output],
+        "input": [str(p) for p in getattr(smk, "input", ())],
+        "log": [str(p) for p in getattr(smk, "log", ())],
+        "output": [str(p) for p in getattr(smk, "output", ())],
         "start_ms": process_start_ms(),
         "main_ms": main_ms,
         "end_ms": int(time.time() * 1000),
