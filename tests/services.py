@@ -82,6 +82,7 @@ class Daemons:
         out = open(stdout, "w") if stdout else None  # noqa: SIM115 (closed in stop)
         proc = subprocess.Popen(
             list(cmd),
+            stdin=subprocess.DEVNULL,  # not the test runner's (an xdist worker's is a pipe)
             stdout=out or log,
             stderr=log if out else subprocess.STDOUT,
             start_new_session=True,
