@@ -1,9 +1,10 @@
 """Test-session order and placement: ``make test`` runs the suite on two workers
 (pytest-xdist, ``--dist loadgroup``). Every file is one group, so a file stays on one worker
-and its module fixtures run once; the workflow-marked files (the tiny workflow, the local
-SLURM cluster) form one group, since run side by side the SLURM cluster failed to launch
-its jobs ("Resource temporarily unavailable"). That group is the longest, so it is
-collected first: one worker starts it at once while the other works through the rest."""
+and its module fixtures run once; the workflow-marked files form one group. That group is
+the longest, so it is collected first: one worker starts it at once while the other works
+through the rest. The SLURM test runs in a second, plain pytest call: inside an xdist
+worker the local slurmd could not launch its jobs ("slurmstepd failed to send return code:
+Resource temporarily unavailable"), alone it passes."""
 
 import pytest
 
