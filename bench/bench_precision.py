@@ -18,10 +18,9 @@ from pathlib import Path
 import torch
 from bench_full import sgemm_peak
 from common import cpu_model
-from torch import nn
 
 from synergy_elbow.models import ModelSpec, build_model, forward_flops
-from synergy_elbow.train import cpu_has_amx
+from synergy_elbow.train import _epoch, cpu_has_amx
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
@@ -34,18 +33,15 @@ CASES = {
 
 
 def step_ms(spec: ModelSpec, batch: int, bf16: bool, steps: int) -> float:
+    """CPU ms of one step of the project's trainer (``train._epoch`` on one full batch)."""
     model = build_model(spec, seed=0)
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     x, y = torch.randn(batch, 10, spec.n_inputs), torch.randn(batch, spec.n_outputs)
+    gen = torch.Generator().manual_seed(0)
     for i in range(steps + 3):
         if i == 3:
             start = time.process_time()
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            out = model(x)
-        loss = nn.functional.mse_loss(out.float(), y)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        _epoch(model, opt, x, y, 0, gen, bf16)
     return (time.process_time() - start) / steps * 1e3
 
 
