@@ -20,7 +20,7 @@ run: setup
 	$(BIN)/snakemake --cores 2
 
 test: setup
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -m "not slurm"
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not slurm"
 	$(BIN)/python -m pytest -m slurm  # alone: under an xdist worker slurmd cannot launch jobs
 
 lint: setup

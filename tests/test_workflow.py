@@ -389,7 +389,8 @@ def test_a_deep_module_change_reruns_exactly_the_rules_that_import_it(ran):
     assert {"live_study3", "closed_loop_study3", "export_study3"} <= importers
     assert not {"train_study1", "preprocess_recording"} & importers
     original = module.read_bytes()
-    module.write_bytes(original + b"\n# a changed line\n")
+    # formatted as ruff wants it: lint tests on the other worker may read it meanwhile
+    module.write_bytes(original + b"\n\n# a changed line\n")
     try:
         reasons = rerun_reasons(ran)
     finally:
