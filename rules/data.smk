@@ -11,6 +11,8 @@ if SYNTHETIC:
             meta=f"{RAW}/{{protocol}}/{{subject}}/{{session}}.json",
         log:
             "results/logs/data/generate_recording/{protocol}/{subject}/{session}.log",
+        # the data stages first: short jobs that every trainer waits for (above the trainers' 20)
+        priority: 50
         conda:
             "../envs/data.yaml"
         threads: 1

@@ -9,6 +9,8 @@ rule preprocess_recording:
         movements="results/preprocess/{protocol}/{subject}/{session}.movements.parquet",
     log:
         "results/logs/preprocess/preprocess_recording/{protocol}/{subject}/{session}.log",
+    # the data stages first (see generate_recording)
+    priority: 50
     conda:
         "../envs/preprocess.yaml"
     threads: 1
@@ -35,6 +37,8 @@ rule average_movements:
         scaling="results/preprocess/{protocol}/{subject}/scaling.parquet",
     log:
         "results/logs/preprocess/average_movements/{protocol}/{subject}.log",
+    # the data stages first (see generate_recording)
+    priority: 50
     conda:
         "../envs/preprocess.yaml"
     threads: 1

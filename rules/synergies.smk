@@ -15,6 +15,8 @@ rule fit_synergies:
         reconstruction_figures=synergy_figures("reconstruction"),
     log:
         "results/logs/synergies/fit_synergies/{protocol}/{subject}.log",
+    # the data stages first (see generate_recording)
+    priority: 50
     conda:
         "../envs/synergies.yaml"
     threads: 1
