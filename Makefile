@@ -7,11 +7,16 @@ export MLFLOW_DISABLE_TELEMETRY := true
 
 .PHONY: setup run test lint dashboard report bench bench-full
 
+# uv installs the lock file in about a third of pip's time (docs/performance.md); it reads
+# pip's find-links from the environment only when told, so the local torch file is passed on.
+UV := $(BIN)/uv pip install -q --python $(BIN)/python
+FIND_LINKS := $(if $(PIP_FIND_LINKS),--find-links $(PIP_FIND_LINKS))
+
 $(VENV)/.installed: pyproject.toml requirements.lock
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -r requirements.lock
-	$(BIN)/python -m pip install -q --no-deps -e .
+	$(BIN)/python -m pip install -q uv==0.13.8
+	$(UV) --compile-bytecode $(FIND_LINKS) -r requirements.lock
+	$(UV) --no-deps -e .
 	touch $@
 
 setup: $(VENV)/.installed
