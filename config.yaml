@@ -264,6 +264,8 @@ study1:
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
     precision: "auto"
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, about 3x faster a step); false = the per-tensor loop (docs/training.md)
+    fused_adam: true
   # cross-subject transfer (SPEC §6)
   cross_subject:
     # depth of the transferred models (SPEC §6: M2)
@@ -366,6 +368,8 @@ study2:
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
     precision: "fp32"
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, about 3x faster a step); false = the per-tensor loop (docs/training.md)
+    fused_adam: false
   # Human-Avg training data: mean = the across-subject average movement per target of the other subjects; subjects = each other subject's own averages
   human_avg: "mean"
   # scarce data, augmentation (SPEC §7)
@@ -430,6 +434,8 @@ study3:
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
     precision: "auto"
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, about 3x faster a step); false = the per-tensor loop (docs/training.md)
+    fused_adam: true
   # keep every n-th training window per movement (120 Hz windows share 9 of 10 frames with their neighbour); 1 = all
   train_stride: 3
   # G-Model: training repetitions per target and subject (the first)

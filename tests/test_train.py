@@ -1,5 +1,7 @@
 """The trainer: windows, the blocked split, training, determinism, early stopping, files."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -217,3 +219,28 @@ def test_bf16_training_learns_as_well_as_fp32(kind):
         errors[precision] = float(np.mean((predict(result.model, X) - Y) ** 2))
     assert errors["bf16"] < 0.03 * float(np.var(Y))
     assert errors["bf16"] < 2 * errors["fp32"] + 1e-3 * float(np.var(Y))
+
+
+# --- the Adam kernel ---------------------------------------------------------------------------
+
+
+def test_fused_adam_takes_the_same_steps_as_the_per_tensor_loop(monkeypatch):
+    """Same data, seed and epochs (no early stop): the fused kernel and the per-tensor loop
+    end at the same weights up to float rounding."""
+    X, Y, index = _data()
+    cfg = TrainConfig(epochs=12, min_epochs=12, batch_size=32, seed=3, precision="fp32")
+    made = []
+    adam = torch.optim.Adam
+
+    def recording_adam(*args, **kwargs):
+        made.append(adam(*args, **kwargs))
+        return made[-1]
+
+    monkeypatch.setattr(torch.optim, "Adam", recording_adam)
+    weights = {}
+    for fused in (True, False):
+        result = fit_model(SPEC, X, Y, replace(cfg, fused_adam=fused), index=index)
+        weights[fused] = _flat_params(result.model)
+        assert bool(made[-1].defaults["fused"]) is fused
+    torch.testing.assert_close(weights[True], weights[False], rtol=1e-4, atol=1e-5)
+    assert not torch.equal(weights[True], _flat_params(build_model(SPEC)))  # it trained

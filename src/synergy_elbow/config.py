@@ -188,6 +188,12 @@ class TrainingConfig(_Strict):
         "forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where "
         "the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)",
     )
+    fused_adam: bool = Field(
+        True,
+        description="Adam as torch's fused CPU kernel, one call for all parameters (the "
+        "same update up to float rounding, about 3x faster a step); false = the per-tensor "
+        "loop (docs/training.md)",
+    )
 
 
 class CrossSubjectConfig(_Strict):
@@ -338,7 +344,8 @@ class Study2Config(_Strict):
     training: TrainingConfig = Field(
         # fp32: under bf16 the Scenario A DRL-Model's mean RMSE moved by -13 % (11.77 ->
         # 10.23 deg, the default run of 2026-12-18), beyond the +-5 % bound of issue 15; the
-        # DRL-Model is sensitive to any perturbation of its training
+        # DRL-Model is sensitive to any perturbation of its training, so its arithmetic stays
+        # as measured before (fp32, the per-tensor Adam loop)
         default_factory=lambda: TrainingConfig(
             epochs=150,
             batch_size=256,
@@ -346,6 +353,7 @@ class Study2Config(_Strict):
             patience=15,
             min_epochs=20,
             precision="fp32",
+            fused_adam=False,
         ),
         description="trainer (docs/study2.md)",
     )

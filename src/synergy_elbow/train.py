@@ -86,6 +86,9 @@ class TrainConfig:
     precision: str = _DEFAULTS["precision"]
     """``fp32``, ``bf16`` (autocast of the training forward pass; weights, loss, validation
     and prediction stay fp32) or ``auto`` (``bf16`` where the CPU has AMX)."""
+    fused_adam: bool = _DEFAULTS["fused_adam"]
+    """Adam as torch's fused CPU kernel (one call for all parameters) instead of its
+    per-tensor loop: the same update up to float rounding, a step about 3x faster."""
     progress_every: int = 25
     """Epochs between calls of the ``progress`` callback."""
 
@@ -305,7 +308,8 @@ def _fit(
 ) -> tuple[list[tuple[int, float, float]], int, dict[str, torch.Tensor]]:
     Xt, Yt, Xv, Yv = data
     gen = torch.Generator().manual_seed(cfg.seed)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+    kernel = {"fused": True} if cfg.fused_adam else {"foreach": False}
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate, **kernel)
     rows: list[tuple[int, float, float]] = []
     best, best_epoch, best_state = float("inf"), 0, copy.deepcopy(model.state_dict())
     precision = resolve_precision(cfg.precision)
