@@ -209,3 +209,31 @@ def test_table_3_1_and_a_planted_augmentation_effect():
     assert result["anova"].loc["between", "p"] < 1e-6
     assert result["tukey"]["reject"].all()
     assert isinstance(st.comparisons(metrics, alpha=0.05)["scenario_a"], str)
+
+
+def test_tables_keep_the_anova_rows_labels():
+    """The stacked ANOVA table names each row's comparison and block; the other tables are
+    labelled with their own name, and the Markdown page shows a label only where it says
+    more than the table's name."""
+    rng = np.random.default_rng(1)
+    subjects = [f"S0{i}" for i in range(1, 5)]
+    rows = [
+        _metrics(kind, m, t, base + rng.normal(0, 0.3))
+        for m in subjects
+        for t in subjects
+        if t != m
+        for kind, base in (("Sparse", 8), ("Hybrid", 6), ("DRL", 9), ("HumanAvg", 7))
+    ]
+    metrics = pd.DataFrame(rows)
+    reach = pd.DataFrame(
+        {"scenario": "A", "kind": "DRL", "target": [1, 2], "reach_error_m": [0.01, 0.02]}
+    )
+    similarity = pd.DataFrame({"subject": ["S01"], "target": [1], "dof": ["el_x"], "r": [0.9]})
+    results = st.comparisons(metrics, alpha=0.05)
+    tables = st.study2_tables(metrics, reach, similarity, results)
+    anova = tables["anova"]["table"]
+    assert anova.str.startswith("scenario_b.").any() and (anova != "anova").all()
+    for name in ("scenario_a", "table_3_1", "similarity"):
+        assert (tables[name]["table"] == name).all()
+    page = st.tables_markdown(tables)
+    assert "scenario_b.anova" in page and "## similarity" not in page

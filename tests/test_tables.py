@@ -3,7 +3,14 @@
 import pandas as pd
 import pytest
 
-from synergy_elbow.tables import SchemaError, read_provenance, read_table, write_table
+from synergy_elbow.tables import (
+    SchemaError,
+    labelled,
+    read_provenance,
+    read_table,
+    write_table,
+    write_tables,
+)
 
 
 def _scaling() -> pd.DataFrame:
@@ -83,3 +90,17 @@ def test_foreign_parquet_is_rejected(tmp_path):
     _scaling().to_parquet(path)
     with pytest.raises(SchemaError, match="no synergy_elbow metadata"):
         read_table(path, "scaling")
+
+
+def test_write_tables_writes_parquet_and_csv_of_every_named_table(tmp_path):
+    frame = pd.DataFrame({"dof": ["el_x", "el_y"], "r": [0.5, 0.25]})
+    tables = labelled({"a": frame, "b": frame.iloc[:1]})
+    output = {f"{kind}_{n}": tmp_path / f"{n}.{ext}" for n in tables for kind, ext in
+              (("table", "parquet"), ("csv", "csv"))}  # fmt: skip
+    write_tables(tables, output, {"a": "stats_table", "b": "stats_table"}, config={"k": 1})
+    for name, table in tables.items():
+        back = read_table(output[f"table_{name}"], "stats_table")
+        assert (back["table"] == name).all() and len(back) == len(table)
+        csv = pd.read_csv(output[f"csv_{name}"])
+        assert list(csv.columns) == list(table.columns) and len(csv) == len(table)
+    assert read_provenance(output["table_a"])["config"] == {"k": 1}

@@ -10,7 +10,7 @@ from synergy_elbow.studies.study1.stats import (
     summary_markdown,
     tables_markdown,
 )
-from synergy_elbow.tables import read_table, read_tables, write_table, write_text
+from synergy_elbow.tables import read_table, read_tables, write_tables, write_text
 from synergy_elbow.tracking import log_run, run_script
 
 
@@ -35,9 +35,7 @@ def main(smk) -> None:
         corr, sets, inputs=inputs, cross_inputs=cs["inputs"], protocols=cs["protocols"]
     )
     schemas = table_schemas(cs["inputs"], cs["protocols"])
-    for name, table in tables.items():
-        write_table(table, smk.output[f"table_{name}"], schemas[name], config=cfg)
-        write_text(table.to_csv(index=False), smk.output[f"csv_{name}"])
+    write_tables(tables, smk.output, schemas, config=cfg)
     write_text(tables_markdown(corr, sets), smk.output.markdown)
     write_text(
         summary_markdown(sets, synthetic=cfg["synthetic"], n_subjects=metrics["subject"].nunique()),

@@ -9,7 +9,7 @@ from synergy_elbow.studies.study2 import stats as st
 from synergy_elbow.studies.study2.data import training_averages
 from synergy_elbow.studies.study2.evaluate import similarity
 from synergy_elbow.studies.study2.names import TABLE_SCHEMAS, parse_model
-from synergy_elbow.tables import read_table, read_tables, to_markdown, write_table, write_text
+from synergy_elbow.tables import read_table, read_tables, write_tables, write_text
 from synergy_elbow.tracking import log_run, run_script
 
 
@@ -28,21 +28,9 @@ def main(smk) -> None:
     sim = similarity(train, reference=cfg["subjects"], columns=cfg["columns"])
     tracking = read_table(inp.tracking, "study2_tracking")
     results = st.comparisons(metrics, alpha=cfg["alpha"])
-    reach_t = st.reach_table(reach)
-    tables = {
-        "scenario_a": st.scenario_a_table(metrics),
-        "reach": reach_t,
-        "table_3_1": st.table_3_1(metrics),
-        "anova": st.anova_table(results),
-        "similarity": sim.assign(table="similarity"),
-    }
-    for name, table in tables.items():
-        path = out[f"table_{name}"]
-        schema = TABLE_SCHEMAS[name]
-        write_table(table.assign(table=name), path, schema, config=cfg, inputs=inp.metrics)
-        write_text(table.to_csv(index=False), out[f"csv_{name}"])
-    md = [f"## {name}\n\n{to_markdown(t)}\n" for name, t in tables.items() if name != "similarity"]
-    write_text("# Study 2 tables\n\n" + "\n".join(md), out.markdown)
+    tables = st.study2_tables(metrics, reach, sim, results)
+    write_tables(tables, out, TABLE_SCHEMAS, config=cfg, inputs=inp.metrics)
+    write_text(st.tables_markdown(tables), out.markdown)
     write_text(
         st.summary_markdown(
             metrics,
@@ -63,7 +51,7 @@ def main(smk) -> None:
     fig.plot_traces(traces, out.traces, subject=cfg["trace_subject"])
     fig.plot_scenario_a_bars(tables["scenario_a"], out.bars)
     fig.plot_reach_polar(
-        reach_t, out.polar, target_angle_rad=_target_angles(read_meta(inp.drl_meta))
+        tables["reach"], out.polar, target_angle_rad=_target_angles(read_meta(inp.drl_meta))
     )
     fig.plot_scenario_b_boxes(metrics, out.boxes)
     a, t31 = tables["scenario_a"], tables["table_3_1"]

@@ -5,16 +5,12 @@ import pandas as pd
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.names import TABLE_SCHEMAS
 from synergy_elbow.studies.study3.stats import (
-    live_amputee_table,
     live_markdown,
-    similarity_table,
     summary_markdown,
-    table_4_1,
+    summary_tables,
     tables_markdown,
-    touch_table,
-    training_table,
 )
-from synergy_elbow.tables import read_table, read_tables, write_table, write_text
+from synergy_elbow.tables import labelled, read_table, read_tables, write_tables, write_text
 from synergy_elbow.tracking import log_run, run_script
 
 
@@ -26,26 +22,22 @@ def main(smk) -> None:
     similarity = pd.DataFrame()
     if inp.similarity:
         similarity = read_tables(inp.similarity, "study3_similarity")
-    amputee_touch = touch[touch["subject"].isin(cfg["amputees"])]
     live_touch, live_similarity = pd.DataFrame(), pd.DataFrame()
     if inp.live_touch:
         live_touch = read_tables(inp.live_touch, "study3_live_touch")
         live_similarity = read_tables(inp.live_similarity, "study3_similarity")
     cases = read_table(inp.live_cases, "study3_live_cases")
-    tables = {
-        "table_4_1": table_4_1(metrics),
-        "training": training_table(read_tables(inp.training, "study3_training"), metrics),
-        "touch": touch_table(touch),
-        "similarity": similarity_table(similarity),
-        "live_cases": cases,
-        "live_amputee": live_amputee_table(live_touch, amputee_touch, live_similarity)
-        if not live_touch.empty
-        else pd.DataFrame(columns=["subject", "model"]),
-    }
-    for name, table in tables.items():
-        table = table.assign(table=name)
-        write_table(table, smk.output[f"table_{name}"], TABLE_SCHEMAS[name], config=cfg)
-        write_text(table.to_csv(index=False), smk.output[f"csv_{name}"])
+    tables = summary_tables(
+        metrics,
+        read_tables(inp.training, "study3_training"),
+        touch,
+        similarity,
+        cases,
+        live_touch,
+        live_similarity,
+        amputees=cfg["amputees"],
+    )
+    write_tables(labelled(tables), smk.output, TABLE_SCHEMAS, config=cfg)
     write_text(tables_markdown(tables), smk.output.markdown)
     summary = summary_markdown(
         tables, synthetic=cfg["synthetic"], radius_m=cfg["radius_m"], amputees=cfg["amputees"]

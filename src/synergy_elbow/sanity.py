@@ -6,6 +6,7 @@ The outward reach of each movement runs between the crossings of ``threshold`` x
 fingertip speed around that peak.
 """
 
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from scipy.signal import butter, sosfiltfilt
 
 from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.kinematics import ArmSegments, FloatArray, fingertip
+from synergy_elbow.tables import to_markdown
 
 METRICS = ("duration_s", "peak_speed_m_s", "peak_mean_ratio", "path_ratio", "max_deviation_ratio")
 
@@ -233,6 +235,67 @@ def published_reference(*, threshold: float = 0.10) -> pd.DataFrame:
         ("rom_el_y_deg", 0.0, 150.0, "deg", _AAOS, "approx.; elbow flexion"),
     ]
     return pd.DataFrame(rows, columns=["metric", "low", "high", "unit", "source", "note"])
+
+
+def _recording_metrics(movements: pd.DataFrame, meta: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Metrics and speed profiles of one recording from its detected movements."""
+    samples = movements.assign(time_s=movements["onset_s"] + movements["time_s"])
+    bounds = samples.groupby("movement").agg(onset_s=("time_s", "min"), offset_s=("time_s", "max"))
+    columns = ["time_s", *[c for c in samples.columns if c[:3] in ("sh_", "el_", "hd_")]]
+    samples = samples[columns].reset_index(drop=True)
+    bounds = bounds.reset_index()
+    # The movements are the pipeline's filtered ones: no second low-pass, one FK for both.
+    track = fingertip_speed(samples, meta, cutoff_hz=None)
+    return (
+        movement_metrics(samples, bounds, meta, track=track),
+        speed_profiles(samples, bounds, meta, track=track),
+    )
+
+
+def cohort_metrics(
+    recordings: Iterable[pd.DataFrame], metas: Mapping[tuple[str, str, str], dict]
+) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """Reach metrics, joint angles and speed profiles of every recording's detected
+    movements (``movements`` tables; ``metas`` by protocol, subject and session). A
+    recording whose metadata has no anthropometry (``segments``) gives angles only: no
+    fingertip, no hand-space metrics. Profiles' movement numbers are made unique."""
+    frames, angles, profiles = [], [], []
+    for movements in recordings:
+        key = tuple(movements[["protocol", "subject", "session"]].iloc[0])
+        angles.append(movements.filter(regex=r"^(sh|el)_"))
+        meta = metas.get(key, {})
+        if "segments" not in meta:
+            continue
+        metrics, profile = _recording_metrics(movements, meta)
+        profiles.append(profile.assign(movement=profile["movement"] + 10_000 * len(profiles)))
+        frames.append(metrics.assign(protocol=key[0], subject=key[1], session=key[2]))
+    return (
+        pd.concat(frames, ignore_index=True),
+        pd.concat(angles, ignore_index=True),
+        pd.concat(profiles),
+    )
+
+
+def report_markdown(
+    summary: pd.DataFrame,
+    ranges: pd.DataFrame,
+    reference: pd.DataFrame,
+    without_elbow: Mapping[str, str],
+) -> str:
+    """The cohort sanity report: the movements' kinematics, joint ranges, published values
+    and the subjects left out of every elbow model (and why)."""
+    lines = [f"- {who}: {why}" for who, why in sorted(without_elbow.items())] or ["- none"]
+    return (
+        "# Cohort sanity report\n\nKinematics of every able-bodied movement (outward reach)\n\n"
+        + to_markdown(summary)
+        + "\n## Joint ranges over all movements\n\n"
+        + to_markdown(ranges)
+        + "\n## Published values\n\n"
+        + to_markdown(reference)
+        + "\n## Subjects without elbow angles (treated as amputees)\n\n"
+        + "\n".join(lines)
+        + "\n"
+    )
 
 
 def summarise(metrics: pd.DataFrame, reference: pd.DataFrame | None = None) -> pd.DataFrame:

@@ -781,6 +781,28 @@ def write_text(text: str, path: str | os.PathLike) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def labelled(tables: Mapping[str, pd.DataFrame]) -> dict[str, pd.DataFrame]:
+    """Each table with a ``table`` column holding its name (stacked tables stay legible)."""
+    return {name: table.assign(table=name) for name, table in tables.items()}
+
+
+def write_tables(
+    tables: Mapping[str, pd.DataFrame],
+    output: Any,
+    schemas: Mapping[str, str],
+    *,
+    config: Mapping[str, Any] | None = None,
+    inputs: Iterable[str | os.PathLike] = (),
+) -> None:
+    """Each named table twice, as a rule that makes tables declares them
+    (``table_outputs`` in rules/common.smk): Parquet at ``output["table_<name>"]`` under its
+    schema ``schemas[name]``, and the same rows as CSV at ``output["csv_<name>"]``."""
+    inputs = list(inputs)
+    for name, table in tables.items():
+        write_table(table, output[f"table_{name}"], schemas[name], config=config, inputs=inputs)
+        write_text(table.to_csv(index=False), output[f"csv_{name}"])
+
+
 def to_markdown(df: pd.DataFrame, *, floatfmt: str = ".3g") -> str:
     """A GitHub-flavoured Markdown table of ``df`` (no extra dependency)."""
 

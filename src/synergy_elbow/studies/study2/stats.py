@@ -91,6 +91,43 @@ def similarity_matrix(similarity: pd.DataFrame, dof: str) -> pd.DataFrame:
     return part.pivot(index="subject", columns="target", values="r")
 
 
+def study2_tables(
+    metrics: pd.DataFrame,
+    reach: pd.DataFrame,
+    similarity: pd.DataFrame,
+    results: Mapping[str, Result | str],
+) -> dict[str, pd.DataFrame]:
+    """The study's tables by name (``names.TABLE_SCHEMAS``): Scenario A, reach, Table 3.1,
+    the ANOVAs and the similarity of the training data. Each has a ``table`` column: the
+    table's name, or for the ANOVAs the comparison and block of each row."""
+    tables = {
+        "scenario_a": scenario_a_table(metrics),
+        "reach": reach_table(reach),
+        "table_3_1": table_3_1(metrics),
+        "anova": anova_table(results),
+        "similarity": similarity,
+    }
+    return {
+        name: table if "table" in table.columns else table.assign(table=name)
+        for name, table in tables.items()
+    }
+
+
+def tables_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
+    """The tables page: every table but the similarity (a figure shows it); a ``table``
+    column that only repeats the table's name is left out."""
+
+    def shown(name: str, table: pd.DataFrame) -> pd.DataFrame:
+        return table.drop(columns="table") if (table["table"] == name).all() else table
+
+    parts = [
+        f"## {name}\n\n{to_markdown(shown(name, t))}\n"
+        for name, t in tables.items()
+        if name != "similarity"
+    ]
+    return "# Study 2 tables\n\n" + "\n".join(parts)
+
+
 def _mean(table: pd.DataFrame, kind: str, column: str) -> float:
     values = table.loc[table["kind"] == kind, column]
     return float(values.mean()) if len(values) else float("nan")

@@ -266,6 +266,36 @@ def live_markdown(
     return lines
 
 
+def summary_tables(
+    metrics: pd.DataFrame,
+    training: pd.DataFrame,
+    touch: pd.DataFrame,
+    similarity: pd.DataFrame,
+    live_cases: pd.DataFrame,
+    live_touch: pd.DataFrame,
+    live_similarity: pd.DataFrame,
+    *,
+    amputees: list[str],
+) -> dict[str, pd.DataFrame]:
+    """The study's final tables by name (``names.TABLE_SCHEMAS``): Table 4.1, training
+    cost, touches, path similarity, the live cases and the amputees through the live path
+    (empty without live touches)."""
+    amputee_touch = touch[touch["subject"].isin(amputees)]
+    live_amputee = (
+        live_amputee_table(live_touch, amputee_touch, live_similarity)
+        if not live_touch.empty
+        else pd.DataFrame(columns=["subject", "model"])
+    )
+    return {
+        "table_4_1": table_4_1(metrics),
+        "training": training_table(training, metrics),
+        "touch": touch_table(touch),
+        "similarity": similarity_table(similarity),
+        "live_cases": live_cases,
+        "live_amputee": live_amputee,
+    }
+
+
 def tables_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
     """Every study-3 table, readable."""
     titles = {
