@@ -267,9 +267,12 @@ def main() -> None:
     result.update(wall_s=run["wall_s"], cpu_s=run["cpu_s"], rc=run["rc"])
     if args.setup:
         result["wall_with_setup_s"] = round(run["wall_s"] + result["setup"]["wall_s"], 1)
-    result.update(summarise(run, jobs, result["sgemm_peak_gflops"], args.cores))
-    result["headline_rmse_deg"] = headline_rmses(workdir)
     result["sgemm_peak_gflops_after"] = round(sgemm_peak(), 1)
+    # the practical peak: the better of the two (a neighbour on the host can slow either)
+    peak = max(result["sgemm_peak_gflops"], result["sgemm_peak_gflops_after"])
+    result["sgemm_peak_used_gflops"] = peak
+    result.update(summarise(run, jobs, peak, args.cores))
+    result["headline_rmse_deg"] = headline_rmses(workdir)
 
     if run["rc"] == 0:
         result["noop"] = timed(snakemake, workdir, env, logs / "noop.log")
