@@ -7,7 +7,7 @@ export MLFLOW_DISABLE_TELEMETRY := true
 
 .PHONY: setup run test lint dashboard report bench bench-full
 
-# uv installs the lock file in about a third of pip's time (docs/performance.md); it reads
+# uv installs the lock file in less than half of pip's time (docs/performance.md); it reads
 # pip's find-links from the environment only when told, so the local torch file is passed on.
 UV := $(BIN)/uv pip install -q --python $(BIN)/python
 FIND_LINKS := $(if $(PIP_FIND_LINKS),--find-links $(PIP_FIND_LINKS))

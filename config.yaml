@@ -264,7 +264,7 @@ study1:
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
     precision: "auto"
-    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, about 3x faster a step); false = the per-tensor loop (docs/training.md)
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, 3-5x faster a step); false = the per-tensor loop (docs/training.md)
     fused_adam: true
   # cross-subject transfer (SPEC §6)
   cross_subject:
@@ -368,7 +368,7 @@ study2:
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
     precision: "fp32"
-    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, about 3x faster a step); false = the per-tensor loop (docs/training.md)
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, 3-5x faster a step); false = the per-tensor loop (docs/training.md)
     fused_adam: false
   # Human-Avg training data: mean = the across-subject average movement per target of the other subjects; subjects = each other subject's own averages
   human_avg: "mean"
@@ -434,7 +434,7 @@ study3:
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
     precision: "auto"
-    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, about 3x faster a step); false = the per-tensor loop (docs/training.md)
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, 3-5x faster a step); false = the per-tensor loop (docs/training.md)
     fused_adam: true
   # keep every n-th training window per movement (120 Hz windows share 9 of 10 frames with their neighbour); 1 = all
   train_stride: 3

@@ -268,7 +268,8 @@ def main() -> None:
     if args.setup:
         result["wall_with_setup_s"] = round(run["wall_s"] + result["setup"]["wall_s"], 1)
     result["sgemm_peak_gflops_after"] = round(sgemm_peak(), 1)
-    # the practical peak: the better of the two (a neighbour on the host can slow either)
+    # the practical peak: the better of the two (on these machines one reading fell to 97,
+    # the other gave 153 GFLOP/s in the same hour)
     peak = max(result["sgemm_peak_gflops"], result["sgemm_peak_gflops_after"])
     result["sgemm_peak_used_gflops"] = peak
     result.update(summarise(run, jobs, peak, args.cores))

@@ -191,7 +191,7 @@ class TrainingConfig(_Strict):
     fused_adam: bool = Field(
         True,
         description="Adam as torch's fused CPU kernel, one call for all parameters (the "
-        "same update up to float rounding, about 3x faster a step); false = the per-tensor "
+        "same update up to float rounding, 3-5x faster a step); false = the per-tensor "
         "loop (docs/training.md)",
     )
 

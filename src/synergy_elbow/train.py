@@ -88,7 +88,8 @@ class TrainConfig:
     and prediction stay fp32) or ``auto`` (``bf16`` where the CPU has AMX)."""
     fused_adam: bool = _DEFAULTS["fused_adam"]
     """Adam as torch's fused CPU kernel (one call for all parameters) instead of its
-    per-tensor loop: the same update up to float rounding, a step about 3x faster."""
+    per-tensor loop: the same update up to float rounding, a step 3-5x faster
+    (``bench/bench_adam.py``)."""
     progress_every: int = 25
     """Epochs between calls of the ``progress`` callback."""
 
