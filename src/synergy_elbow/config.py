@@ -24,6 +24,32 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class RuleSlice(_Strict):
+    """The part of the config one rule reads, and nothing else: a rule's ``cfg`` param.
+
+    The rule file builds it with ``of(config, ...)``: a plain dict (Snakemake compares a
+    job's params with the last run's, and re-runs it when they differ, so a key the rule does
+    not read would re-run it for nothing). The rule's script re-validates that dict with
+    ``model_validate`` and passes the typed slice on. Fields reuse the whole config's own
+    types, so a slice holds exactly the values ``validate_config`` gave.
+    """
+
+    @classmethod
+    def take(cls, config: dict[str, Any], **context: Any) -> dict[str, Any]:
+        """The slice's values out of the validated whole config (and the rule file's
+        discovered ``context``, e.g. the subjects)."""
+        raise NotImplementedError(f"{cls.__name__}.take")
+
+    @classmethod
+    def of(cls, config: dict[str, Any], **context: Any) -> dict[str, Any]:
+        """The validated slice as the plain dict a rule's params hold."""
+        return cls.model_validate(cls.take(config, **context)).dump()
+
+    def dump(self) -> dict[str, Any]:
+        """Plain JSON-ready values (for provenance metadata and MLflow params)."""
+        return self.model_dump(mode="json")
+
+
 class ImportConfig(_Strict):
     trunk_joint: str = Field(
         "Spine3",

@@ -720,12 +720,15 @@ def write_table(
     path: str | os.PathLike,
     name: str,
     *,
-    config: Mapping[str, Any] | None = None,
+    config: Any = None,
     inputs: Iterable[str | os.PathLike] = (),
 ) -> None:
-    """Validate and write ``df`` as Parquet atomically, with schema and provenance metadata."""
+    """Validate and write ``df`` as Parquet atomically, with schema and provenance metadata.
+    ``config``: the rule's config slice, typed (a ``RuleSlice``) or a plain mapping."""
     validate(df, name, where=str(path))
     schema = SCHEMAS[name]
+    if hasattr(config, "model_dump"):
+        config = config.model_dump(mode="json")
     provenance = {
         "schema": schema.name,
         "schema_version": schema.version,
@@ -791,7 +794,7 @@ def write_tables(
     output: Any,
     schemas: Mapping[str, str],
     *,
-    config: Mapping[str, Any] | None = None,
+    config: Any = None,
     inputs: Iterable[str | os.PathLike] = (),
 ) -> None:
     """Each named table twice, as a rule that makes tables declares them

@@ -134,11 +134,14 @@ def init_store(stages: Iterable[str] = STAGES) -> None:
                 client.set_experiment_tag(experiment.experiment_id, key, value)
 
 
-def _flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+def _flatten(params: Any, prefix: str = "") -> dict[str, str]:
+    """Dotted MLflow params of a mapping or a typed config slice (a pydantic model)."""
+    if hasattr(params, "model_dump"):
+        params = params.model_dump(mode="json")
     flat: dict[str, str] = {}
     for key, value in params.items():
         name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
+        if isinstance(value, Mapping) or hasattr(value, "model_dump"):
             flat.update(_flatten(value, f"{name}."))
         else:
             flat[name] = str(value)[:6000]
@@ -400,7 +403,7 @@ def log_run(
     stage: str,
     rule: str,
     wildcards: Mapping[str, Any] | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Any = None,
     metrics: Mapping[str, float] | None = None,
     artifacts: Iterable[str | os.PathLike] = (),
     children: Iterable[ChildRun] = (),
