@@ -15,6 +15,7 @@ import os
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -26,6 +27,7 @@ from common import cpu_model
 from synergy_elbow.config import validate_config
 from synergy_elbow.realtime.export import export_ensemble, export_torchscript, load_realtime
 from synergy_elbow.studies.study3.live import ensemble_measures, live_meta, live_rules, live_subject
+from synergy_elbow.studies.study3.slices import LiveSubjectsSlice
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,26 +67,12 @@ def main() -> None:
     missing = [str(f) for f in files if not f.exists()]
     if missing:
         sys.exit(f"bench_ensemble: missing member files {missing}; run the workflow first")
-    slice_ = {
-        **{k: s3[k] for k in ("test_session", "test_repetitions", "arm", "fixed_arm")},
-        "train_session": cfg["preprocess"]["train_session"][s3["protocol"]],
-        "filter": cfg["preprocess"]["filter"],
-        "fs_hz": cfg["preprocess"]["fs_hz"],
-        "live": {
-            k: live[k]
-            for k in (
-                "filter",
-                "input_bound_deg",
-                "rom_deg",
-                "max_jump",
-                "resync_frames",
-                "unsure_sd_deg",
-            )
-        },
-    }
-    rules = live_rules(slice_)
     raw = args.workdir / cfg["data"]["folder"] / s3["protocol"]
     subjects = sorted(p.name for p in raw.iterdir() if p.is_dir() and not p.name.startswith("A"))
+    slice_ = LiveSubjectsSlice.model_validate(
+        LiveSubjectsSlice.of(cfg, subjects=subjects, exports=[])
+    )
+    rules = replace(live_rules(slice_), filter=live["filter"])
     inputs = _inputs(args.workdir, cfg, subjects)
     importer = {} if cfg["data"]["source"] == "synthetic" else cfg["data"]["importer"]
     live_subjects = [live_subject(inputs, s, cfg=slice_, importer=importer) for s in subjects]

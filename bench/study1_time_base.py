@@ -22,6 +22,7 @@ from common import cpu_model
 from synergy_elbow.config import load_config
 from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study1.data import training_averages
+from synergy_elbow.studies.study1.slices import TrainStudy1Slice
 from synergy_elbow.studies.study1.train import grid_spec, train_subject_grid
 from synergy_elbow.tables import read_table
 
@@ -36,14 +37,13 @@ def main() -> None:
     args = parser.parse_args()
     work = Path(args.workdir)
     cfg = load_config(work / "config.yaml")
-    s1, pre = cfg["study1"], cfg["preprocess"]
-    grid = grid_spec({**s1, "layers": args.layers})
-    session = pre["train_session"][s1["protocol"]]
+    s1 = cfg["study1"]
+    slice_ = TrainStudy1Slice.model_validate({**TrainStudy1Slice.of(cfg), "layers": args.layers})
+    grid = grid_spec(slice_)
     rows, started = [], time.perf_counter()
     for subject in args.subjects:
         base = work / "results/preprocess" / s1["protocol"] / subject
         averages = read_table(base / "averages.parquet", "averages")
-        slice_ = {"train_session": session, "fs_hz": pre["fs_hz"]}
         data = {
             "scaling": read_table(base / "scaling.parquet", "scaling"),
             "weights": read_table(
@@ -53,7 +53,8 @@ def main() -> None:
             "test": read_table(base / f"{s1['test_session']}.movements.parquet", "movements"),
         }
         for time_base in ("normalised", "fs"):
-            train = training_averages(averages, cfg={**slice_, "average_time_base": time_base})
+            on = slice_.model_copy(update={"average_time_base": time_base})
+            train = training_averages(averages, cfg=on)
             with tempfile.TemporaryDirectory() as tmp:
                 tables = train_subject_grid(
                     train,

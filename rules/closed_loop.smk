@@ -1,6 +1,11 @@
 # Stage closed_loop (issue 14, docs/closed_loop.md): the source's reaching test simulated in
 # MuJoCo, a virtual user moving the shoulder and the elbow driven live by each export.
 
+from synergy_elbow.closed_loop.slices import (
+    ClosedLoopStudy3Slice,
+    SummariseClosedLoopStudy3Slice,
+)
+
 _unknown = sorted(
     set(S3["closed_loop"]["subjects"] or []) - set(S3_SUBJECTS + S3_AMPUTEES)
 )
@@ -40,13 +45,7 @@ rule closed_loop_study3:
         mem_mb=2000,
         runtime=30,
     params:
-        cfg={
-            "closed_loop": S3["closed_loop"],
-            "radius_m": S3["touch_radius_m"],
-            "exports": S3_EXPORTS,
-            "cohort": config["data"]["synthetic"],
-            "synthetic": SYNTHETIC,
-        },
+        cfg=ClosedLoopStudy3Slice.of(config, synthetic=SYNTHETIC, exports=S3_EXPORTS),
         seed=config["seed"],
     script:
         "../workflow_scripts/closed_loop_study3.py"
@@ -99,15 +98,9 @@ rule summarise_closed_loop_study3:
         mem_mb=3000,
         runtime=20,
     params:
-        cfg={
-            "subjects": S3_CLOSED_LOOP,
-            "amputees": S3_AMPUTEES,
-            "synthetic": SYNTHETIC,
-            "animation_subject": S3_ANIMATED,
-            "animation_fps": S3["closed_loop"]["animation_fps"],
-            "radius_m": S3["touch_radius_m"],
-            "cohort": config["data"]["synthetic"],
-        },
+        cfg=SummariseClosedLoopStudy3Slice.of(
+            config, synthetic=SYNTHETIC, animation_subject=S3_ANIMATED
+        ),
         seed=config["seed"],
     script:
         "../workflow_scripts/summarise_closed_loop_study3.py"

@@ -1,6 +1,7 @@
 # Config validation, wildcard constraints, discovery and the input functions the stages
 # share. Each study's names come from its torch-free names module (synergy_elbow.studies.
-# <study>.names), its config slices and input functions sit atop its own .smk.
+# <study>.names); each rule's config slice is a typed model of the package
+# (synergy_elbow.slices, studies.<study>.slices, closed_loop.slices) built in the rule.
 import os
 from pathlib import Path
 
@@ -95,15 +96,6 @@ def required_columns(wildcards):
     if config["study3"]["protocol"] == wildcards.protocol:
         columns += [c for cols in config["study3"]["inputs"].values() for c in cols]
     return list(dict.fromkeys(columns))
-
-
-# What one synthetic recording reads: the cohort's parameters, not how many subjects it has
-# (those only decide which recordings exist), so a new subject leaves the others' alone.
-COHORT_RECORDING_CFG = {
-    k: v
-    for k, v in config["data"]["synthetic"].items()
-    if k not in ("subjects", "amputees")
-}
 
 
 def script_code(script):

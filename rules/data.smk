@@ -1,5 +1,7 @@
 # Stage data: the embedded synthetic cohort (or a folder of recordings) and its sanity report.
 
+from synergy_elbow.slices import GenerateRecordingSlice
+
 if SYNTHETIC:
 
     rule generate_recording:
@@ -20,7 +22,7 @@ if SYNTHETIC:
             mem_mb=500,
             runtime=5,
         params:
-            cfg=COHORT_RECORDING_CFG,
+            cfg=GenerateRecordingSlice.of(config),
             seed=config["seed"],
         script:
             "../workflow_scripts/generate_recording.py"
@@ -64,7 +66,6 @@ rule cohort_sanity:
         mem_mb=1000,
         runtime=10,
     params:
-        cfg={"fs_hz": config["preprocess"]["fs_hz"]},
         without_elbow={
             f"{p}/{s}": why
             for p in PROTOCOLS

@@ -1,6 +1,5 @@
 # Input functions of the study stages (snakemake's linter keeps functions out of the rule
-# files); each study's names and config slices sit atop its own .smk, which these read when
-# called.
+# files); each study's names sit atop its own .smk, which these read when called.
 
 
 # --- study 1: input functions (its names and config slices atop rules/study1.smk) ----------
@@ -35,7 +34,8 @@ def study1_inputs(wildcards):
         "test": f"{base}/{S1['test_session']}.movements.parquet",
     }
     if S1["train_on"] == "movements":
-        files["train"] = f"{base}/{S1_TRAIN_CFG['train_session']}.movements.parquet"
+        session = config["preprocess"]["train_session"][S1["protocol"]]
+        files["train"] = f"{base}/{session}.movements.parquet"
     return files
 
 

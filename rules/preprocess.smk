@@ -1,5 +1,7 @@
 # Stage preprocess (SPEC §4): check, filter and segment each recording; average per target.
 
+from synergy_elbow.slices import AverageMovementsSlice, PreprocessRecordingSlice
+
 
 rule preprocess_recording:
     input:
@@ -18,10 +20,7 @@ rule preprocess_recording:
         mem_mb=500,
         runtime=5,
     params:
-        cfg={
-            k: config["preprocess"][k]
-            for k in ("fs_hz", "max_gap_s", "min_duration_s", "filter", "segment")
-        },
+        cfg=PreprocessRecordingSlice.of(config),
         importer={} if SYNTHETIC else config["data"]["importer"],
         required=required_columns,
     script:
@@ -46,10 +45,9 @@ rule average_movements:
         mem_mb=500,
         runtime=5,
     params:
-        cfg=lambda wildcards: {
-            "n_samples": config["preprocess"]["n_samples"],
-            "train_session": config["preprocess"]["train_session"][wildcards.protocol],
-        },
+        cfg=lambda wildcards: AverageMovementsSlice.of(
+            config, protocol=wildcards.protocol
+        ),
     script:
         "../workflow_scripts/average_movements.py"
 

@@ -1,6 +1,11 @@
 # Stage study1 (SPEC §6): per-subject LSTM grids, cross-subject transfer, statistics.
 
 from synergy_elbow.studies.study1 import names as names1
+from synergy_elbow.studies.study1.slices import (
+    CrossSubjectStudy1Slice,
+    StatisticsStudy1Slice,
+    TrainStudy1Slice,
+)
 
 S1 = config["study1"]
 S1_SUBJECTS = elbow_subjects(S1["protocol"]) if S1["protocol"] in PROTOCOLS else []
@@ -9,22 +14,6 @@ S1_MODELS = names1.model_names(S1["methodologies"], S1["layers"], S1["inputs"])
 S1_TABLES = names1.table_names(
     S1["cross_subject"]["inputs"], S1["cross_subject"]["protocols"]
 )
-S1_TRAIN_CFG = {
-    **{
-        k: S1[k]
-        for k in (
-            "methodologies",
-            "layers",
-            "inputs",
-            "window",
-            "train_on",
-            "average_time_base",
-        )
-    },
-    "fs_hz": config["preprocess"]["fs_hz"],
-    **{k: S1[k] for k in ("lstm", "training")},
-    "train_session": config["preprocess"]["train_session"][S1["protocol"]],
-}
 
 
 rule train_study1:
@@ -56,7 +45,7 @@ rule train_study1:
         mem_mb=2000,
         runtime=30,
     params:
-        cfg=S1_TRAIN_CFG,
+        cfg=TrainStudy1Slice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_study1.py"
@@ -78,10 +67,7 @@ rule cross_subject_study1:
         mem_mb=2000,
         runtime=20,
     params:
-        cfg={
-            "subjects": S1_SUBJECTS,
-            **{k: S1[k] for k in ("methodologies", "window", "cross_subject")},
-        },
+        cfg=CrossSubjectStudy1Slice.of(config, subjects=S1_SUBJECTS),
     script:
         "../workflow_scripts/cross_subject_study1.py"
 
@@ -123,11 +109,7 @@ rule statistics_study1:
         mem_mb=1000,
         runtime=10,
     params:
-        cfg={
-            "alpha": S1["alpha"],
-            "cross_subject": S1["cross_subject"],
-            "synthetic": SYNTHETIC,
-        },
+        cfg=StatisticsStudy1Slice.of(config, synthetic=SYNTHETIC),
     script:
         "../workflow_scripts/statistics_study1.py"
 

@@ -6,6 +6,12 @@ from synergy_elbow.studies.study2.names import (
     model_names,
     training_sources,
 )
+from synergy_elbow.studies.study2.slices import (
+    RolloutDrlSlice,
+    StatisticsStudy2Slice,
+    TrainSacSlice,
+    TrainStudy2Slice,
+)
 
 S2 = config["study2"]
 S2_ON = S2["protocol"] in PROTOCOLS
@@ -44,7 +50,7 @@ rule train_sac:
         mem_mb=3000,
         runtime=60,
     params:
-        cfg={k: S2["drl"][k] for k in ("total_steps", "reward", "sac")},
+        cfg=TrainSacSlice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_sac.py"
@@ -76,11 +82,7 @@ rule rollout_drl:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg={
-            "reward": S2["drl"]["reward"],
-            "repetitions": S2["drl"]["repetitions"],
-            "max_mean_error_m": S2["drl"]["max_mean_error_m"],
-        },
+        cfg=RolloutDrlSlice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/rollout_drl.py"
@@ -111,20 +113,7 @@ rule train_study2:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg={
-            **{
-                k: S2[k]
-                for k in (
-                    "inputs",
-                    "window",
-                    "network",
-                    "training",
-                    "human_avg",
-                    "scenario_b",
-                )
-            },
-            "train_session": S2_TRAIN,
-        },
+        cfg=TrainStudy2Slice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_study2.py"
@@ -196,15 +185,9 @@ rule statistics_study2:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg={
-            "alpha": S2["alpha"],
-            "synthetic": SYNTHETIC,
-            "subjects": S2_SUBJECTS,
-            "train_session": S2_TRAIN,
-            "trace_subject": S2_TRACE,
-            "columns": ["sh_x", "sh_y", "sh_z", "el_x", "el_y"],
-            "max_mean_error_m": S2["drl"]["max_mean_error_m"],
-        },
+        cfg=StatisticsStudy2Slice.of(
+            config, synthetic=SYNTHETIC, subjects=S2_SUBJECTS, trace_subject=S2_TRACE
+        ),
     script:
         "../workflow_scripts/statistics_study2.py"
 

@@ -2,6 +2,18 @@
 # offline and fingertip evaluation, the amputee validation and the real-time export.
 
 from synergy_elbow.studies.study3 import names as names3
+from synergy_elbow.studies.study3.slices import (
+    AmputeeLiveStudy3Slice,
+    AmputeeStudy3Slice,
+    EvaluateStudy3Slice,
+    ExportStudy3Slice,
+    GenericDataStudy3Slice,
+    LiveMovementsStudy3Slice,
+    LiveStudy3Slice,
+    SummariseStudy3Slice,
+    TrainPmodelsStudy3Slice,
+    TrainStudy3Slice,
+)
 
 S3 = config["study3"]
 S3_ON = S3["protocol"] in PROTOCOLS
@@ -13,42 +25,6 @@ S3_INPUTS = list(S3["inputs"])
 S3_GENERIC = list(names3.GENERIC_MODELS)
 S3_TRAIN_SESSION = config["preprocess"]["train_session"][S3["protocol"]]
 S3_SESSIONS = [S3_TRAIN_SESSION] + ([S3["test_session"]] if S3["test_session"] else [])
-S3_SPLIT = {
-    **{k: S3[k] for k in ("protocol", "test_session", "test_repetitions", "inputs")},
-    "train_session": S3_TRAIN_SESSION,
-}
-# What training one set of models reads (the P-Models are per subject: no subject list).
-S3_MODEL_CFG = {
-    **S3_SPLIT,
-    **{
-        k: S3[k]
-        for k in (
-            "synergy_dofs",
-            "components",
-            "window",
-            "network",
-            "training",
-            "train_stride",
-        )
-    },
-    "n_samples": config["preprocess"]["n_samples"],
-    "variance_threshold": config["synergies"]["variance_threshold"],
-}
-# What pooling the generic data reads: the subjects and how their repetitions are pooled.
-S3_GENERIC_CFG = {
-    **S3_MODEL_CFG,
-    **{k: S3[k] for k in ("generic_repetitions", "average_time_base")},
-    "fs_hz": config["preprocess"]["fs_hz"],
-    "subjects": S3_SUBJECTS,
-}
-S3_EVAL_CFG = {
-    **S3_SPLIT,
-    "arm": S3["arm"],
-    "fixed_arm": S3["fixed_arm"],
-    "radius_m": S3["touch_radius_m"],
-    "subjects": S3_SUBJECTS,
-    "trace_subject": S3["trace_subject"] or (S3_SUBJECTS[0] if S3_SUBJECTS else "none"),
-}
 S3_GENERIC_MODELS = [
     f"results/study3/models/{names3.model_file(m, i)}.pt"
     for m in S3_GENERIC
@@ -60,20 +36,6 @@ S3_TABLES = list(names3.TABLES)
 # --- study 3 through the live path ------------------------------------------------------
 S3_LIVE = S3["live"]
 S3_TEST_SESSION = S3["test_session"] or S3_TRAIN_SESSION
-S3_LIVE_CFG = {
-    "filter": config["preprocess"]["filter"],
-    "fs_hz": config["preprocess"]["fs_hz"],
-    "live": {
-        k: S3_LIVE[k]
-        for k in (
-            "input_bound_deg",
-            "rom_deg",
-            "max_jump",
-            "resync_frames",
-            "unsure_sd_deg",
-        )
-    },
-}
 S3_ENSEMBLE = S3_LIVE["ensemble"]
 S3_MEMBERS = list(range(2, S3_ENSEMBLE["members"] + 1))
 S3_ENSEMBLE_NAME = f"{S3_ENSEMBLE['model']}_ensemble" if S3_MEMBERS else None
@@ -109,7 +71,7 @@ rule train_pmodels_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_MODEL_CFG,
+        cfg=TrainPmodelsStudy3Slice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_pmodels_study3.py"
@@ -138,7 +100,7 @@ rule generic_data_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg=S3_GENERIC_CFG,
+        cfg=GenericDataStudy3Slice.of(config, subjects=S3_SUBJECTS),
     script:
         "../workflow_scripts/generic_data_study3.py"
 
@@ -168,7 +130,7 @@ rule train_generic_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_MODEL_CFG,
+        cfg=TrainStudy3Slice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_generic_study3.py"
@@ -213,7 +175,7 @@ rule evaluate_study3:
         mem_mb=3000,
         runtime=20,
     params:
-        cfg=S3_EVAL_CFG,
+        cfg=EvaluateStudy3Slice.of(config, subjects=S3_SUBJECTS),
     script:
         "../workflow_scripts/evaluate_study3.py"
 
@@ -243,7 +205,7 @@ rule amputee_study3:
         mem_mb=3000,
         runtime=10,
     params:
-        cfg=S3_EVAL_CFG,
+        cfg=AmputeeStudy3Slice.of(config, subjects=S3_SUBJECTS),
     script:
         "../workflow_scripts/amputee_study3.py"
 
@@ -257,6 +219,8 @@ rule live_movements_study3:
         movements="results/study3/live/movements/{subject}/{session}.movements.parquet",
     log:
         "results/logs/study3/live_movements_study3/{subject}/{session}.log",
+    # the head of study 3's live chain, which ended the run at priority 0 (issue 15)
+    priority: 50
     conda:
         "../envs/study3.yaml"
     threads: 1
@@ -264,7 +228,7 @@ rule live_movements_study3:
         mem_mb=1000,
         runtime=5,
     params:
-        cfg={**S3_LIVE_CFG, "inputs": S3["inputs"]},
+        cfg=LiveMovementsStudy3Slice.of(config),
         importer={} if SYNTHETIC else config["data"]["importer"],
     script:
         "../workflow_scripts/live_movements_study3.py"
@@ -289,7 +253,7 @@ rule live_generic_data_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg=S3_GENERIC_CFG,
+        cfg=GenericDataStudy3Slice.of(config, subjects=S3_SUBJECTS),
     script:
         "../workflow_scripts/live_generic_data_study3.py"
 
@@ -322,7 +286,7 @@ rule train_live_generic_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_MODEL_CFG,
+        cfg=TrainStudy3Slice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_live_generic_study3.py"
@@ -360,7 +324,7 @@ rule train_member_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg=S3_MODEL_CFG,
+        cfg=TrainStudy3Slice.of(config),
         seed=config["seed"],
     script:
         "../workflow_scripts/train_member_study3.py"
@@ -383,14 +347,9 @@ rule export_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg={
-            **S3_LIVE_CFG,
-            "export": S3["export"],
-            "exports": S3_EXPORTS,
-            "ensemble": S3_ENSEMBLE_NAME,
-            "members": S3_MEMBERS,
-            "train_filter": S3_LIVE["train_filter"],
-        },
+        cfg=ExportStudy3Slice.of(
+            config, exports=S3_EXPORTS, ensemble=S3_ENSEMBLE_NAME, members=S3_MEMBERS
+        ),
     script:
         "../workflow_scripts/export_study3.py"
 
@@ -422,17 +381,9 @@ rule live_study3:
         mem_mb=3000,
         runtime=30,
     params:
-        cfg={
-            **S3_SPLIT,
-            **S3_LIVE_CFG,
-            "arm": S3["arm"],
-            "fixed_arm": S3["fixed_arm"],
-            "radius_m": S3["touch_radius_m"],
-            "subjects": S3_SUBJECTS,
-            "export": S3["export"],
-            "exports": S3_EXPORTS,
-            "ensemble": S3_ENSEMBLE_NAME,
-        },
+        cfg=LiveStudy3Slice.of(
+            config, subjects=S3_SUBJECTS, exports=S3_EXPORTS, ensemble=S3_ENSEMBLE_NAME
+        ),
         importer={} if SYNTHETIC else config["data"]["importer"],
     script:
         "../workflow_scripts/live_study3.py"
@@ -460,15 +411,7 @@ rule amputee_live_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg={
-            **S3_SPLIT,
-            **S3_LIVE_CFG,
-            "arm": S3["arm"],
-            "fixed_arm": S3["fixed_arm"],
-            "radius_m": S3["touch_radius_m"],
-            "subjects": S3_SUBJECTS,
-            "exports": S3_EXPORTS,
-        },
+        cfg=AmputeeLiveStudy3Slice.of(config, subjects=S3_SUBJECTS, exports=S3_EXPORTS),
         importer={} if SYNTHETIC else config["data"]["importer"],
     script:
         "../workflow_scripts/amputee_live_study3.py"
@@ -515,12 +458,7 @@ rule summarise_study3:
         mem_mb=2000,
         runtime=10,
     params:
-        cfg={
-            "synthetic": SYNTHETIC,
-            "radius_m": S3["touch_radius_m"],
-            "amputees": S3_AMPUTEES,
-            "train_filter": S3_LIVE["train_filter"],
-        },
+        cfg=SummariseStudy3Slice.of(config, synthetic=SYNTHETIC, amputees=S3_AMPUTEES),
     script:
         "../workflow_scripts/summarise_study3.py"
 

@@ -1,5 +1,7 @@
 # Stage synergies (SPEC §5): per-subject PCA of the averaged, normalised movements.
 
+from synergy_elbow.slices import FitSynergiesSlice, SummariseSynergiesSlice
+
 
 rule fit_synergies:
     input:
@@ -24,10 +26,7 @@ rule fit_synergies:
         mem_mb=1000,
         runtime=10,
     params:
-        cfg=lambda wildcards: {
-            **config["synergies"],
-            "train_session": config["preprocess"]["train_session"][wildcards.protocol],
-        },
+        cfg=lambda wildcards: FitSynergiesSlice.of(config, protocol=wildcards.protocol),
     script:
         "../workflow_scripts/fit_synergies.py"
 
@@ -62,7 +61,7 @@ rule summarise_synergies:
         mem_mb=500,
         runtime=5,
     params:
-        cfg={"variance_threshold": config["synergies"]["variance_threshold"]},
+        cfg=SummariseSynergiesSlice.of(config),
     script:
         "../workflow_scripts/summarise_synergies.py"
 

@@ -3,9 +3,10 @@
 import numpy as np
 import pandas as pd
 import pytest
+from pydantic import ValidationError
 
 from synergy_elbow.closed_loop.figures import conditions_table
-from synergy_elbow.closed_loop.run import episode_rng, run_subject
+from synergy_elbow.closed_loop.run import configs, episode_rng, run_subject
 from synergy_elbow.closed_loop.sim import (
     IntactElbow,
     LockedElbow,
@@ -14,8 +15,14 @@ from synergy_elbow.closed_loop.sim import (
     reversals,
     run_episode,
 )
+from synergy_elbow.closed_loop.slices import (
+    ClosedLoopStudy3Slice,
+    EpisodeConfig,
+    SummariseClosedLoopStudy3Slice,
+)
 from synergy_elbow.closed_loop.user import ControlConfig, make_user
 from synergy_elbow.cohort.params import CohortConfig
+from synergy_elbow.config import ClosedLoopConfig, validate_config
 from synergy_elbow.models import ModelSpec, build_model
 from synergy_elbow.realtime.export import export_torchscript, load_realtime
 from synergy_elbow.train import realtime_extra, save_model
@@ -134,3 +141,38 @@ def test_scalar_minimum_jerk_is_the_cohorts():
 
     tau = np.linspace(-0.2, 1.2, 57)
     np.testing.assert_allclose([min_jerk(float(t)) for t in tau], minimum_jerk(tau), atol=1e-15)
+
+
+CONTEXT = {"synthetic": True, "exports": ["g_6dof"], "animation_subject": "S02"}
+
+
+@pytest.mark.parametrize("cls", [ClosedLoopStudy3Slice, SummariseClosedLoopStudy3Slice])
+def test_closed_loop_slices_hold_the_configs_values(cls):
+    config = validate_config({"study3": {"closed_loop": {"hold_s": 1, "animation_fps": 20}}})
+    raw = cls.of(config, **CONTEXT)
+    cfg = cls.model_validate(raw)
+    assert cfg.dump() == raw
+    loop = ClosedLoopConfig.model_validate(config["study3"]["closed_loop"])
+    expected = {
+        **CONTEXT,
+        "cohort": CohortConfig.model_validate(config["data"]["synthetic"]),
+        "radius_m": config["study3"]["touch_radius_m"],
+        "animation_fps": 20,
+        "closed_loop": {k: v for k, v in dict(loop).items() if k in EpisodeConfig.model_fields},
+    }
+    for name in cls.model_fields:
+        value = getattr(cfg, name)
+        value = dict(value) if name == "closed_loop" else value
+        assert value == expected[name], name
+    with pytest.raises(ValidationError, match="extra"):
+        cls.model_validate({**raw, "seed": 1})
+
+
+def test_episodes_read_the_closed_loop_config_but_not_whom_to_animate():
+    config = validate_config({"study3": {"closed_loop": {"hold_s": 1, "feedback_delay_s": 0.1}}})
+    cfg = ClosedLoopStudy3Slice.model_validate(ClosedLoopStudy3Slice.of(config, **CONTEXT))
+    assert not {"subjects", "animation_subject", "animation_fps"} & set(EpisodeConfig.model_fields)
+    control, task, tau_s = configs(cfg)
+    assert control == ControlConfig(feedback_delay_s=0.1)
+    assert task == TaskConfig(radius_m=0.05, hold_s=1.0)
+    assert type(task.hold_s) is float and tau_s == 0.1

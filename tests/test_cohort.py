@@ -9,7 +9,9 @@ from pydantic import ValidationError
 
 from synergy_elbow.angles import ARM_ANGLES, HEAD
 from synergy_elbow.cohort import SESSIONS, CohortConfig, generate_recording, subject_ids
+from synergy_elbow.config import validate_config
 from synergy_elbow.kinematics import ArmSegments, fingertip
+from synergy_elbow.slices import COHORT_COUNTS, GenerateRecordingSlice
 from synergy_elbow.targets import segments_of
 
 CFG = CohortConfig()
@@ -49,8 +51,17 @@ def test_config_forbids_unknown_fields_and_ids() -> None:
 def test_bad_arguments_raise() -> None:
     with pytest.raises(ValueError, match="sessions"):
         generate_recording("P3", "S01", "s2", cfg=CFG, seed=0)
-    with pytest.raises(ValueError, match="not in protocol"):
-        generate_recording("P2", "S07", "s1", cfg=CFG, seed=0)
+    with pytest.raises(ValueError, match="S<nn>"):
+        generate_recording("P2", "X07", "s1", cfg=CFG, seed=0)
+
+
+def test_a_subject_beyond_the_default_counts_is_generated() -> None:
+    """The workflow's recording slice leaves the subject counts out (at their defaults: P2
+    has 6), so a config with a 7th P2 subject must still generate S07 (and as an able-bodied
+    subject: its elbow is recorded)."""
+    rec = generate_recording("P2", "S07", "s1", cfg=CFG, seed=0)
+    assert {"el_x", "el_y"} <= set(rec.samples.columns)
+    assert not rec.meta["amputee"]
 
 
 def test_deterministic_given_seed() -> None:
@@ -225,3 +236,24 @@ def test_p3_avatar_reaches_the_virtual_targets_despite_the_drift():
     blind = _avatar_misses_cm(CFG.model_copy(update={"avatar_feedback": {"P3": False}}), "S02")
     assert with_feedback.max() < 2.5
     assert blind.max() > with_feedback.max() + 1.0
+
+
+def test_recording_slice_holds_the_cohort_but_not_its_counts():
+    """A recording's slice: the config's cohort parameters (a new subject re-runs no other
+    recording), generating exactly what the whole cohort config generates."""
+    synthetic = {"subjects": {"P1": 2, "P2": 3, "P3": 2}, "p2_repetitions": 2, "fs_hz": 100.0}
+    config = validate_config({"data": {"synthetic": synthetic}})
+    built = GenerateRecordingSlice.of(config)
+    assert not set(COHORT_COUNTS) & set(built)
+    cohort = GenerateRecordingSlice.model_validate(built).cohort()
+    whole = CohortConfig.model_validate(config["data"]["synthetic"])
+    assert cohort.model_dump(exclude=set(COHORT_COUNTS)) == whole.model_dump(
+        exclude=set(COHORT_COUNTS)
+    )
+    assert type(cohort.p2_repetitions) is int and cohort.fs_hz == 100.0
+    a = generate_recording("P2", "S02", "s1", cfg=cohort, seed=3)
+    b = generate_recording("P2", "S02", "s1", cfg=whole, seed=3)
+    pd.testing.assert_frame_equal(a.samples, b.samples, check_exact=True)
+    assert a.meta == b.meta
+    with pytest.raises(ValidationError, match="Extra inputs"):
+        GenerateRecordingSlice.model_validate({**built, "subjects": {"P2": 3}})

@@ -3,7 +3,9 @@
 import numpy as np
 import pandas as pd
 import pytest
+from pydantic import ValidationError
 
+from synergy_elbow.config import FilterConfig, SegmentConfig, validate_config
 from synergy_elbow.preprocess import (
     PreprocessError,
     apply_scaling,
@@ -17,6 +19,12 @@ from synergy_elbow.preprocess import (
     movement_speed,
     segment_recording,
     time_normalise,
+)
+from synergy_elbow.slices import (
+    AverageMovementsSlice,
+    FitSynergiesSlice,
+    PreprocessRecordingSlice,
+    SummariseSynergiesSlice,
 )
 
 FS = 120.0
@@ -361,3 +369,41 @@ def test_averages_at_rate_span_their_mean_duration_at_the_recording_rate():
         assert np.diff(part["time_s"]).round(9).tolist() == [round(1 / FS, 9)] * (len(part) - 1)
         assert part["el_y"].iloc[0] == 0 and part["el_y"].max() == pytest.approx(90.0, abs=0.01)
     assert "el_y_sd" not in out.columns
+
+
+SLICED = validate_config(
+    {
+        "preprocess": {"fs_hz": 100.0, "n_samples": 50, "filter": {"order": 4}},
+        "synergies": {"variance_threshold": 0.9},
+    }
+)
+PROTOCOL = {"protocol": "P2"}
+CONTEXT = {
+    PreprocessRecordingSlice: {},
+    AverageMovementsSlice: PROTOCOL,
+    FitSynergiesSlice: PROTOCOL,
+    SummariseSynergiesSlice: {},
+}
+
+
+def test_stage_slices_hold_the_config_values():
+    pre = SLICED["preprocess"]
+    recording = PreprocessRecordingSlice.model_validate(PreprocessRecordingSlice.of(SLICED))
+    assert recording.filter == FilterConfig.model_validate(pre["filter"])
+    assert recording.segment == SegmentConfig.model_validate(pre["segment"])
+    assert (recording.fs_hz, recording.max_gap_s) == (100.0, pre["max_gap_s"])
+    averages = AverageMovementsSlice.model_validate(AverageMovementsSlice.of(SLICED, **PROTOCOL))
+    assert (averages.n_samples, averages.train_session) == (50, "s1")
+    assert type(averages.n_samples) is int and type(recording.filter.order) is int
+    synergies = FitSynergiesSlice.model_validate(FitSynergiesSlice.of(SLICED, **PROTOCOL))
+    assert synergies.model_dump() == {**SLICED["synergies"], "train_session": "s1"}
+    summary = SummariseSynergiesSlice.model_validate(SummariseSynergiesSlice.of(SLICED))
+    assert summary.variance_threshold == 0.9
+
+
+@pytest.mark.parametrize("slice_", list(CONTEXT), ids=lambda s: s.__name__)
+def test_stage_slices_reject_keys_outside_them(slice_):
+    built = slice_.of(SLICED, **CONTEXT[slice_])
+    assert slice_.model_validate(built).dump() == built
+    with pytest.raises(ValidationError, match="Extra inputs"):
+        slice_.model_validate({**built, "seed": 1})

@@ -12,13 +12,17 @@ from synergy_elbow import tracking
 from synergy_elbow.cohort import CohortConfig, generate_recording
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import write_recording
+from synergy_elbow.slices import (
+    AverageMovementsSlice,
+    FitSynergiesSlice,
+    GenerateRecordingSlice,
+    PreprocessRecordingSlice,
+)
 from synergy_elbow.tables import read_table
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = validate_config({})
-PRE = {
-    k: CFG["preprocess"][k] for k in ("fs_hz", "max_gap_s", "min_duration_s", "filter", "segment")
-}
+PRE = PreprocessRecordingSlice.of(CFG)
 SMALL = CohortConfig(p2_repetitions=1)
 
 
@@ -68,6 +72,7 @@ def test_generate_then_preprocess_then_average_then_synergies(tmp_path, recordin
     movements = _preprocess(tmp_path, recording, events)
     table = read_table(movements, "movements")
     assert sorted(table["target"].unique()) == list(range(1, 9))
+    short = validate_config({"preprocess": {"n_samples": 50}})
     out = {
         "averages": str(tmp_path / "averages.parquet"),
         "scaling": str(tmp_path / "scaling.parquet"),
@@ -77,7 +82,7 @@ def test_generate_then_preprocess_then_average_then_synergies(tmp_path, recordin
             tmp_path,
             input={"movements": [str(movements)]},
             output=out,
-            params={"cfg": {"n_samples": 50, "train_session": "s1"}},
+            params={"cfg": AverageMovementsSlice.of(short, protocol="P2")},
             protocol="P2",
             subject="S01",
         )
@@ -90,7 +95,7 @@ def test_generate_then_preprocess_then_average_then_synergies(tmp_path, recordin
     }
     syn_out["matrix"] = [str(tmp_path / "a_matrix.png"), str(tmp_path / "b_matrix.png")]
     syn_out["reconstruction_figures"] = [str(tmp_path / "a_rec.png"), str(tmp_path / "b_rec.png")]
-    cfg = {**CFG["synergies"], "train_session": "s1"}
+    cfg = FitSynergiesSlice.of(CFG, protocol="P2")
     script("fit_synergies")(
         smk(tmp_path, input=out, output=syn_out, params={"cfg": cfg}, protocol="P2", subject="S01")
     )
@@ -133,6 +138,7 @@ def test_bad_recording_fails_naming_file_and_leaves_nothing(tmp_path, recording,
 
 
 def test_generate_recording_script_writes_the_raw_format(tmp_path):
+    small = validate_config({"data": {"synthetic": SMALL.model_dump(exclude_defaults=True)}})
     out = {
         k: str(tmp_path / f"s1{suffix}")
         for k, suffix in (("csv", ".csv"), ("events", ".events.csv"), ("meta", ".json"))
@@ -141,7 +147,7 @@ def test_generate_recording_script_writes_the_raw_format(tmp_path):
         tmp_path,
         input={},
         output=out,
-        params={"cfg": SMALL.model_dump(), "seed": 3},
+        params={"cfg": GenerateRecordingSlice.of(small), "seed": 3},
         protocol="P3",
         subject="A01",
         session="s1",
@@ -164,7 +170,7 @@ def test_cohort_sanity_script_reports_every_metric_and_joint(tmp_path, recording
         tmp_path,
         input={"movements": [str(movements)], "meta": [str(recording.with_suffix(".json"))]},
         output=out,
-        params={"cfg": {"fs_hz": 120}, "without_elbow": {"P3/A01": "amputee in its sidecar"}},
+        params={"without_elbow": {"P3/A01": "amputee in its sidecar"}},
     )
     script("cohort_sanity")(job)
     text = Path(out["summary_md"]).read_text()

@@ -5,7 +5,15 @@ import logging
 import numpy as np
 import pandas as pd
 import pytest
+from pydantic import ValidationError
 
+from synergy_elbow.config import (
+    CrossSubjectConfig,
+    LstmConfig,
+    MethodologyConfig,
+    TrainingConfig,
+    validate_config,
+)
 from synergy_elbow.metrics import correlation_band, score, tidy_scores
 from synergy_elbow.preprocess import fit_scaling
 from synergy_elbow.studies.study1.data import (
@@ -17,14 +25,19 @@ from synergy_elbow.studies.study1.data import (
     to_elbow_deg,
 )
 from synergy_elbow.studies.study1.names import INPUT_SETS
+from synergy_elbow.studies.study1.slices import (
+    CrossSubjectStudy1Slice,
+    StatisticsStudy1Slice,
+    TrainStudy1Slice,
+)
 from synergy_elbow.synergy import synergy_tables
 
 ANGLES = ("sh_x", "sh_y", "sh_z", "el_x", "el_y")
 METHODS = methodologies(
     {
-        "synergy2": {"variant": "syn5", "components": 2},
-        "synergy1": {"variant": "syn2", "components": 1},
-        "direct": {},
+        "synergy2": MethodologyConfig(variant="syn5", components=2),
+        "synergy1": MethodologyConfig(variant="syn2", components=1),
+        "direct": MethodologyConfig(),
     }
 )
 
@@ -251,3 +264,42 @@ def test_generic_space_pools_the_other_subjects_only():
     assert scaling.set_index("column")["center_deg"].to_dict() == {"el_x": 15.0, "el_y": 30.0}
     with pytest.raises(ValueError, match="no subject besides S01"):
         generic_space(tests[:1], "S01")
+
+
+SLICED = validate_config(
+    {
+        "preprocess": {"fs_hz": 100.0},
+        "study1": {"window": 7, "layers": [1, 2], "training": {"epochs": 3}, "alpha": 0.01},
+    }
+)
+CONTEXT = {
+    TrainStudy1Slice: {},
+    CrossSubjectStudy1Slice: {"subjects": ["S01", "S02"]},
+    StatisticsStudy1Slice: {"synthetic": True},
+}
+
+
+def test_study1_slices_hold_the_config_values():
+    s1 = SLICED["study1"]
+    train = TrainStudy1Slice.model_validate(TrainStudy1Slice.of(SLICED))
+    assert train.training == TrainingConfig.model_validate(s1["training"])
+    assert train.lstm == LstmConfig.model_validate(s1["lstm"])
+    assert train.methodologies["synergy1"] == MethodologyConfig(variant="syn2", components=1)
+    assert (train.layers, train.window, train.fs_hz, train.train_session) == ([1, 2], 7, 100, "d1")
+    assert type(train.window) is int and type(train.training.epochs) is int
+    cross = CrossSubjectStudy1Slice.model_validate(
+        CrossSubjectStudy1Slice.of(SLICED, **CONTEXT[CrossSubjectStudy1Slice])
+    )
+    assert cross.subjects == ["S01", "S02"] and cross.window == 7
+    assert cross.cross_subject == CrossSubjectConfig.model_validate(s1["cross_subject"])
+    stats = StatisticsStudy1Slice.model_validate(StatisticsStudy1Slice.of(SLICED, synthetic=True))
+    assert stats.alpha == 0.01 and stats.synthetic
+    assert stats.cross_subject == cross.cross_subject
+
+
+@pytest.mark.parametrize("slice_", list(CONTEXT), ids=lambda s: s.__name__)
+def test_study1_slices_reject_keys_outside_them(slice_):
+    built = slice_.of(SLICED, **CONTEXT[slice_])
+    assert slice_.model_validate(built).dump() == built
+    with pytest.raises(ValidationError, match="Extra inputs"):
+        slice_.model_validate({**built, "test_session": "d2"})

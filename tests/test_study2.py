@@ -4,13 +4,27 @@ similarity, the tracking check and the statistics tables (small hand-made data).
 import numpy as np
 import pandas as pd
 import pytest
+from pydantic import ValidationError
 
+from synergy_elbow.config import (
+    CnnLstmConfig,
+    ScenarioBConfig,
+    Study2Config,
+    TrainingConfig,
+    validate_config,
+)
 from synergy_elbow.drl.rollout import TrackingError, check_tracking
 from synergy_elbow.kinematics import ArmSegments, fingertip
 from synergy_elbow.studies.study2 import stats as st
 from synergy_elbow.studies.study2.data import across_subject_mean, pick_repetition, training_data
 from synergy_elbow.studies.study2.evaluate import reach_errors, score_predictions, similarity
 from synergy_elbow.studies.study2.names import evaluated_on, model_names, parse_model
+from synergy_elbow.studies.study2.slices import (
+    RolloutDrlSlice,
+    StatisticsStudy2Slice,
+    TrainSacSlice,
+    TrainStudy2Slice,
+)
 from synergy_elbow.studies.study2.train import fit_elbow_model, predict_elbow
 
 COLUMNS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
@@ -95,7 +109,7 @@ def test_across_subject_mean_is_the_sample_wise_mean():
 
 
 def test_training_sets_have_the_protocol_sizes():
-    b = {"human_targets": [1, 3, 5, 7], "drl_targets": [2, 4, 6, 8], "repetition": 1}
+    b = ScenarioBConfig(human_targets=[1, 3, 5, 7], drl_targets=[2, 4, 6, 8], repetition=1)
     own, drl = _movements("S01"), _movements("DRL")
     sparse = training_data("Sparse", columns=COLUMNS, movements=own, scenario_b=b)
     hybrid = training_data(
@@ -116,8 +130,8 @@ def test_cnn_lstm_learns_a_planted_mapping_and_predicts_degrees():
         sequences,
         inputs=["sh_x", "sh_y", "sh_z"],
         window=5,
-        network={"conv_channels": 8, "kernel_size": 3, "lstm_hidden": 24, "lstm_layers": 2},
-        training={"epochs": 60, "min_epochs": 60, "batch_size": 64, "learning_rate": 3e-3},
+        network=CnnLstmConfig(conv_channels=8, kernel_size=3, lstm_hidden=24, lstm_layers=2),
+        training=TrainingConfig(epochs=60, min_epochs=60, batch_size=64, learning_rate=3e-3),
         seed=1,
     )
     test = _movements("S02", repetitions=1)
@@ -237,3 +251,46 @@ def test_tables_keep_the_anova_rows_labels():
         assert (tables[name]["table"] == name).all()
     page = st.tables_markdown(tables)
     assert "scenario_b.anova" in page and "## similarity" not in page
+
+
+CONFIG = validate_config({})
+CONTEXT = {"synthetic": True, "subjects": ["S01", "S02"], "trace_subject": "S02"}
+
+
+def test_slices_hold_the_config_values():
+    """Each rule's slice holds the validated config's own values (typed as there): the
+    study-2 trainer in fp32 with the per-tensor Adam, ints as ints."""
+    s2 = Study2Config.model_validate(CONFIG["study2"])
+    sac = TrainSacSlice.model_validate(TrainSacSlice.of(CONFIG))
+    assert (sac.total_steps, sac.reward, sac.sac) == (s2.drl.total_steps, s2.drl.reward, s2.drl.sac)
+    rollout = RolloutDrlSlice.model_validate(RolloutDrlSlice.of(CONFIG))
+    assert rollout.reward == s2.drl.reward and rollout.repetitions == s2.drl.repetitions
+    assert rollout.max_mean_error_m == s2.drl.max_mean_error_m
+    train = TrainStudy2Slice.model_validate(TrainStudy2Slice.of(CONFIG))
+    assert (train.network, train.training, train.scenario_b) == (
+        s2.network,
+        s2.training,
+        s2.scenario_b,
+    )
+    assert (train.inputs, train.window, train.human_avg) == (s2.inputs, s2.window, s2.human_avg)
+    assert train.training.precision == "fp32" and not train.training.fused_adam
+    assert train.train_session == CONFIG["preprocess"]["train_session"]["P2"]
+    assert type(TrainStudy2Slice.of(CONFIG)["window"]) is int
+    stats = StatisticsStudy2Slice.model_validate(StatisticsStudy2Slice.of(CONFIG, **CONTEXT))
+    assert (stats.alpha, stats.max_mean_error_m) == (s2.alpha, s2.drl.max_mean_error_m)
+    assert (stats.synthetic, stats.subjects, stats.trace_subject) == tuple(CONTEXT.values())
+    assert stats.columns == COLUMNS and stats.train_session == train.train_session
+
+
+@pytest.mark.parametrize(
+    "cls,context",
+    [
+        (TrainSacSlice, {}),
+        (RolloutDrlSlice, {}),
+        (TrainStudy2Slice, {}),
+        (StatisticsStudy2Slice, CONTEXT),
+    ],
+)
+def test_slices_reject_keys_outside_them(cls, context):
+    with pytest.raises(ValidationError, match="extra"):
+        cls.model_validate(cls.of(CONFIG, **context) | {"seed": 1})

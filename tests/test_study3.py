@@ -3,9 +3,12 @@
 import numpy as np
 import pandas as pd
 import pytest
+from pydantic import ValidationError
 
+from synergy_elbow.config import ArmConfig, Config, validate_config
 from synergy_elbow.kinematics import ArmSegments
 from synergy_elbow.preprocess import averages_with_time
+from synergy_elbow.studies.study3 import slices
 from synergy_elbow.studies.study3.data import (
     across_subject_average,
     first_repetitions,
@@ -16,6 +19,7 @@ from synergy_elbow.studies.study3.data import (
     split_train_test,
 )
 from synergy_elbow.studies.study3.evaluate import export_checked
+from synergy_elbow.studies.study3.live import live_rules
 from synergy_elbow.studies.study3.reach import (
     arm_of,
     closest_approach,
@@ -159,7 +163,7 @@ def test_fingertip_forward_kinematics():
     tip = fingertip_path(frame, np.array([[0.0, 0.0], [0.0, 90.0]]), arm)
     np.testing.assert_allclose(tip[0], [0.0, -0.75, 0.1], atol=1e-12)  # hanging straight
     np.testing.assert_allclose(tip[1], [0.45, -0.3, 0.1], atol=1e-12)  # forearm forward
-    fixed = arm_of({}, mode="sidecar", fixed={"upper_arm_m": 1, "forearm_m": 2, "hand_m": 3})
+    fixed = arm_of({}, mode="sidecar", fixed=ArmConfig(upper_arm_m=1, forearm_m=2, hand_m=3))
     assert fixed.reach_m == 6
 
 
@@ -210,3 +214,77 @@ def test_table_4_1_improvement():
     assert table.loc["S01", "improvement_pct"] == pytest.approx(25.0)
     assert table.loc["S02", "improvement_pct"] == pytest.approx(0.0)
     assert table.loc["mean", "improvement_pct"] == pytest.approx(15.0)
+
+
+CONTEXT = {
+    "subjects": ["S01", "S02"],
+    "amputees": ["A01"],
+    "synthetic": True,
+    "exports": ["g_6dof", "g_6dof_ensemble"],
+    "ensemble": "g_6dof_ensemble",
+    "members": [2, 3],
+}
+SLICES = [
+    slices.TrainPmodelsStudy3Slice,
+    slices.GenericDataStudy3Slice,
+    slices.TrainStudy3Slice,
+    slices.EvaluateStudy3Slice,
+    slices.AmputeeStudy3Slice,
+    slices.LiveMovementsStudy3Slice,
+    slices.ExportStudy3Slice,
+    slices.LiveStudy3Slice,
+    slices.AmputeeLiveStudy3Slice,
+    slices.SummariseStudy3Slice,
+]
+
+
+def _expected(config: dict) -> dict:
+    """Every slice field's value, read off the typed whole config and the context."""
+    whole = Config.model_validate(config)
+    s3, pre = whole.study3, whole.preprocess
+    return {
+        **CONTEXT,
+        **dict(s3),
+        "train_session": pre.train_session[s3.protocol],
+        "n_samples": pre.n_samples,
+        "variance_threshold": whole.synergies.variance_threshold,
+        "fs_hz": pre.fs_hz,
+        "filter": pre.filter,
+        "radius_m": s3.touch_radius_m,
+        "trace_subject": "S01",
+        "train_filter": s3.live.train_filter,
+        "live": {k: getattr(s3.live, k) for k in slices.LiveFrameRules.model_fields},
+    }
+
+
+@pytest.mark.parametrize("cls", SLICES, ids=lambda c: c.__name__)
+def test_study3_slices_hold_the_configs_values(cls):
+    config = validate_config({"study3": {"test_session": "s2", "live": {"unsure_sd_deg": 3}}})
+    raw = cls.of(config, **CONTEXT)
+    cfg = cls.model_validate(raw)
+    assert cfg.dump() == raw
+    expected = _expected(config)
+    for name in cls.model_fields:
+        value = getattr(cfg, name)
+        if name == "live":
+            value = value.model_dump()
+        assert value == expected[name], name
+        assert type(value) is type(expected[name]), name
+    with pytest.raises(ValidationError, match="extra"):
+        cls.model_validate({**raw, "seed": 1})
+
+
+def test_study3_trace_subject_and_live_rules_from_the_slices():
+    config = validate_config({})
+    cfg = slices.EvaluateStudy3Slice.model_validate(
+        slices.EvaluateStudy3Slice.of(config, subjects=[])
+    )
+    assert cfg.trace_subject == "none"
+    path = slices.LivePathSlice.model_validate(slices.LivePathSlice.of(config))
+    rules = live_rules(path)
+    assert (rules.cutoff_hz, rules.order, rules.fs_hz) == (10.0, 6, 120.0)
+    assert rules.filter is True and rules.unsure_sd_deg == np.inf
+    assert rules.rom_deg == {"el_x": (-80.0, 80.0), "el_y": (0.0, 150.0)}
+    off = validate_config({"study3": {"live": {"filter": False}}})
+    raw = slices.LivePathSlice.model_validate(slices.LivePathSlice.of(off))
+    assert live_rules(raw).filter is False, "study3.live.filter: false must reach the live path"

@@ -3,13 +3,15 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import load_subject
 from synergy_elbow.studies.study3.live import amputee_live, live_rules, live_subject
+from synergy_elbow.studies.study3.slices import AmputeeLiveStudy3Slice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp, subject = smk.params.cfg, smk.input, smk.wildcards.subject
+    cfg = AmputeeLiveStudy3Slice.model_validate(smk.params.cfg)
+    inp, subject = smk.input, smk.wildcards.subject
     amputee = live_subject(inp, subject, cfg=cfg, importer=smk.params.importer)
     healthy = [
         load_subject(
@@ -18,12 +20,10 @@ def main(smk) -> None:
             getattr(inp, f"healthy_meta_{s}"),
             cfg=cfg,
         )
-        for s in cfg["subjects"]
+        for s in cfg.subjects
     ]
-    exports = dict(zip(cfg["exports"], inp.exports, strict=True))
-    result = amputee_live(
-        exports, amputee, healthy, rules=live_rules(cfg), radius_m=cfg["radius_m"]
-    )
+    exports = dict(zip(cfg.exports, inp.exports, strict=True))
+    result = amputee_live(exports, amputee, healthy, rules=live_rules(cfg), radius_m=cfg.radius_m)
     write_table(result["touch"], smk.output.touch, "study3_live_touch", config=cfg)
     write_table(result["similarity"], smk.output.similarity, "study3_similarity", config=cfg)
     touched = result["touch"].groupby("model")["touched"].sum()

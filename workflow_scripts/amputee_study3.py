@@ -3,19 +3,21 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import amputee_validation, load_subject
 from synergy_elbow.studies.study3.figures import plot_amputee
+from synergy_elbow.studies.study3.slices import AmputeeStudy3Slice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp, subject = smk.params.cfg, smk.input, smk.wildcards.subject
+    cfg = AmputeeStudy3Slice.model_validate(smk.params.cfg)
+    inp, subject = smk.input, smk.wildcards.subject
     amputee = load_subject(subject, smk.input.movements, smk.input.meta, cfg=cfg)
     healthy = [
         load_subject(s, list(inp[f"healthy_movements_{s}"]), inp[f"healthy_meta_{s}"], cfg=cfg)
-        for s in cfg["subjects"]
+        for s in cfg.subjects
     ]
-    result = amputee_validation(smk.input.models, amputee, healthy, radius_m=cfg["radius_m"])
+    result = amputee_validation(smk.input.models, amputee, healthy, radius_m=cfg.radius_m)
     write_table(result["touch"], smk.output.touch, "study3_touch", config=cfg)
     write_table(result["similarity"], smk.output.similarity, "study3_similarity", config=cfg)
     plot_amputee(
@@ -24,7 +26,7 @@ def main(smk) -> None:
         amputee.targets,
         smk.output.figure,
         subject=subject,
-        radius_m=cfg["radius_m"],
+        radius_m=cfg.radius_m,
     )
     touch = result["touch"]
     touched = touch[touch["subject"] == subject].groupby(["model", "inputs"])["touched"]

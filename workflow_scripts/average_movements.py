@@ -2,24 +2,25 @@
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.preprocess import subject_averages
+from synergy_elbow.slices import AverageMovementsSlice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    w, cfg = smk.wildcards, smk.params.cfg
+    w, cfg = smk.wildcards, AverageMovementsSlice.model_validate(smk.params.cfg)
     movements = {path: read_table(path, "movements") for path in smk.input.movements}
     averages, scaling = subject_averages(
         movements,
         protocol=w.protocol,
         subject=w.subject,
-        train_session=cfg["train_session"],
-        n_samples=cfg["n_samples"],
+        train_session=cfg.train_session,
+        n_samples=cfg.n_samples,
     )
     write_table(averages, smk.output.averages, "averages", config=cfg, inputs=smk.input.movements)
     write_table(scaling, smk.output.scaling, "scaling", config=cfg, inputs=smk.input.movements)
-    train = averages[averages["session"] == cfg["train_session"]]
+    train = averages[averages["session"] == cfg.train_session]
     log_run(
         stage="preprocess",
         rule="average_movements",

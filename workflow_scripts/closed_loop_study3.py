@@ -4,8 +4,8 @@ import json
 from pathlib import Path
 
 from synergy_elbow.closed_loop.run import configs, run_subject
+from synergy_elbow.closed_loop.slices import ClosedLoopStudy3Slice
 from synergy_elbow.closed_loop.user import make_user
-from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.realtime.export import load_realtime
 from synergy_elbow.tables import write_table
@@ -18,11 +18,12 @@ def main(smk) -> None:
 
     configure_logging(smk.log[0])
     torch.set_num_threads(1)
-    cfg, subject = smk.params.cfg, smk.wildcards.subject
+    cfg = ClosedLoopStudy3Slice.model_validate(smk.params.cfg)
+    subject = smk.wildcards.subject
     meta = json.loads(Path(smk.input.meta).read_text())
-    segments = None if cfg["synthetic"] else segments_of(meta)
-    user = make_user(CohortConfig.model_validate(cfg["cohort"]), smk.params.seed, subject, segments)
-    exports = {n: load_realtime(p) for n, p in zip(cfg["exports"], smk.input.exports, strict=True)}
+    segments = None if cfg.synthetic else segments_of(meta)
+    user = make_user(cfg.cohort, smk.params.seed, subject, segments)
+    exports = {n: load_realtime(p) for n, p in zip(cfg.exports, smk.input.exports, strict=True)}
     control, task, tau = configs(cfg)
     out = run_subject(
         user,
@@ -32,7 +33,7 @@ def main(smk) -> None:
         control=control,
         task=task,
         tau_s=tau,
-        repetitions=cfg["closed_loop"]["repetitions"],
+        repetitions=cfg.closed_loop.repetitions,
         seed=smk.params.seed,
     )
     write_table(out["episodes"], smk.output.episodes, "closed_loop_episodes", config=cfg)

@@ -26,7 +26,7 @@ def main(smk) -> None:
     summary = summarise(metrics)
     ranges = joint_range_summary(angles, reference)
     inputs = [*smk.input.movements, *smk.input.meta]
-    write_table(metrics, smk.output.metrics, "sanity_metrics", config=smk.params.cfg, inputs=inputs)
+    write_table(metrics, smk.output.metrics, "sanity_metrics", inputs=inputs)
     write_text(summary.to_csv(index=False), smk.output.summary_csv)
     without_elbow = dict(smk.params.without_elbow)
     write_text(report_markdown(summary, ranges, reference, without_elbow), smk.output.summary_md)
@@ -34,7 +34,6 @@ def main(smk) -> None:
     log_run(
         stage="data",
         rule="cohort_sanity",
-        params=smk.params.cfg,
         metrics={"n_movements": len(metrics), "joints_within_rom": int(ranges["within_rom"].sum())},
         artifacts=[smk.output.figure, smk.output.summary_md],
     )

@@ -6,22 +6,23 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study1.data import methodologies
 from synergy_elbow.studies.study1.evaluate import cross_subject, test_set
+from synergy_elbow.studies.study1.slices import CrossSubjectStudy1Slice
 from synergy_elbow.tables import read_table, write_table, write_text
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg = smk.params.cfg
-    subjects, inp = cfg["subjects"], smk.input
+    cfg = CrossSubjectStudy1Slice.model_validate(smk.params.cfg)
+    subjects, inp = cfg.subjects, smk.input
     tests = [
         test_set(
             s,
             read_table(inp[f"test_{s}"], "movements"),
             read_table(inp[f"feature_scaling_{s}"], "scaling"),
             read_table(inp[f"weights_{s}"], "synergy_weights"),
-            inputs=cfg["cross_subject"]["inputs"],
-            window=cfg["window"],
+            inputs=cfg.cross_subject.inputs,
+            window=cfg.window,
             by=["movement"],
         )
         for s in subjects
@@ -31,9 +32,9 @@ def main(smk) -> None:
     table = cross_subject(
         tests,
         files,
-        methodologies(cfg["methodologies"]),
-        direct_scaling=cfg["cross_subject"]["direct_scaling"],
-        protocols=cfg["cross_subject"]["protocols"],
+        methodologies(cfg.methodologies),
+        direct_scaling=cfg.cross_subject.direct_scaling,
+        protocols=cfg.cross_subject.protocols,
     )
     write_table(
         table,

@@ -9,6 +9,7 @@ from synergy_elbow.studies.study3.figures import (
     plot_pmodel_boxes,
     plot_traces,
 )
+from synergy_elbow.studies.study3.slices import EvaluateStudy3Slice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
 
@@ -22,16 +23,16 @@ SCHEMAS = {
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp = smk.params.cfg, smk.input
+    cfg, inp = EvaluateStudy3Slice.model_validate(smk.params.cfg), smk.input
     subjects = [
         load_subject(s, list(inp[f"movements_{s}"]), inp[f"meta_{s}"], cfg=cfg)
-        for s in cfg["subjects"]
+        for s in cfg.subjects
     ]
-    models = {s: list(inp[f"pmodels_{s}"]) for s in cfg["subjects"]}
-    tables = evaluate_all({**models, "*": smk.input.generic}, subjects, radius_m=cfg["radius_m"])
+    models = {s: list(inp[f"pmodels_{s}"]) for s in cfg.subjects}
+    tables = evaluate_all({**models, "*": smk.input.generic}, subjects, radius_m=cfg.radius_m)
     for key, schema in SCHEMAS.items():
         write_table(tables[key], getattr(smk.output, key), schema, config=cfg)
-    trace = cfg["trace_subject"]
+    trace = cfg.trace_subject
     plot_traces(tables["predictions"], smk.output.traces, subject=trace)
     plot_pmodel_boxes(tables["metrics"], smk.output.boxes)
     plot_accuracy(tables["metrics"], smk.output.accuracy, predictions=tables["predictions"])

@@ -5,31 +5,31 @@ import pandas as pd
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import export_checked
 from synergy_elbow.studies.study3.live import live_meta, live_rules
+from synergy_elbow.studies.study3.slices import ExportStudy3Slice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
-def _sources(smk, name: str) -> list[str]:
-    cfg = smk.params.cfg
-    if name != cfg["ensemble"]:
+def _sources(smk, cfg: ExportStudy3Slice, name: str) -> list[str]:
+    if name != cfg.ensemble:
         return [getattr(smk.input, f"model_{name}")]
     base = name.removesuffix("_ensemble")
     return [getattr(smk.input, f"model_{base}")] + [
-        getattr(smk.input, f"member_{m}") for m in cfg["members"]
+        getattr(smk.input, f"member_{m}") for m in cfg.members
     ]
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg = smk.params.cfg
+    cfg = ExportStudy3Slice.model_validate(smk.params.cfg)
     movements = read_table(smk.input.movements, "movements")
     live = live_meta(live_rules(cfg))
     rows = [
-        export_checked(_sources(smk, name), out, movements, name=name, live=live)
-        for name, out in zip(cfg["exports"], smk.output.models, strict=True)
+        export_checked(_sources(smk, cfg, name), out, movements, name=name, live=live)
+        for name, out in zip(cfg.exports, smk.output.models, strict=True)
     ]
     table = pd.DataFrame(rows)
-    sources = [p for n in cfg["exports"] for p in _sources(smk, n)]
+    sources = [p for n in cfg.exports for p in _sources(smk, cfg, n)]
     write_table(table, smk.output.check, "study3_export", config=cfg, inputs=sources)
     log_run(
         stage="study3",

@@ -2,6 +2,7 @@
 
 from synergy_elbow.figures import plot_reconstruction, plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.slices import FitSynergiesSlice
 from synergy_elbow.synergy import synergy_tables
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -16,18 +17,18 @@ TABLES = {
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    w, cfg = smk.wildcards, smk.params.cfg
+    w, cfg = smk.wildcards, FitSynergiesSlice.model_validate(smk.params.cfg)
     averages = read_table(smk.input.averages, "averages")
     scaling = read_table(smk.input.scaling, "scaling")
-    train = averages[averages["session"] == cfg["train_session"]]
+    train = averages[averages["session"] == cfg.train_session]
     metrics, tables = {}, {key: [] for key in TABLES}
-    for i, (variant, dofs) in enumerate(cfg["variants"].items()):
+    for i, (variant, dofs) in enumerate(cfg.variants.items()):
         fit = synergy_tables(
             train,
             scaling,
             dofs=dofs,
-            variance_threshold=cfg["variance_threshold"],
-            sign_reference=cfg["sign_reference"].get(variant, ()),
+            variance_threshold=cfg.variance_threshold,
+            sign_reference=cfg.sign_reference.get(variant, ()),
         )
         for key in TABLES:
             tables[key].append(fit.tables[key].assign(variant=variant))

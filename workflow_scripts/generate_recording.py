@@ -3,17 +3,19 @@
 import logging
 
 from synergy_elbow.cohort import generate_recording
-from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.io import write_recording
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.slices import GenerateRecordingSlice
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
     w = smk.wildcards
-    cohort = CohortConfig.model_validate(smk.params.cfg)
-    rec = generate_recording(w.protocol, w.subject, w.session, cfg=cohort, seed=smk.params.seed)
+    cfg = GenerateRecordingSlice.model_validate(smk.params.cfg)
+    rec = generate_recording(
+        w.protocol, w.subject, w.session, cfg=cfg.cohort(), seed=smk.params.seed
+    )
     write_recording(smk.output.csv, rec.samples, events=rec.events, meta=rec.meta)
     duration = float(rec.samples["time_s"].iloc[-1])
     logging.info(
@@ -27,7 +29,7 @@ def main(smk) -> None:
         stage="data",
         rule="generate_recording",
         wildcards={"protocol": w.protocol, "subject": w.subject, "session": w.session},
-        params={"seed": smk.params.seed, **smk.params.cfg},
+        params={"seed": smk.params.seed, **cfg.dump()},
         metrics={"duration_s": duration, "n_cues": len(rec.events)},
     )
 

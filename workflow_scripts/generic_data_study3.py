@@ -4,18 +4,19 @@ from synergy_elbow.figures import plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import generic_data, space_tables, split
 from synergy_elbow.studies.study3.names import GENERIC
+from synergy_elbow.studies.study3.slices import GenericDataStudy3Slice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg = smk.params.cfg
+    cfg = GenericDataStudy3Slice.model_validate(smk.params.cfg)
     trains = {}
-    for subject, path in zip(cfg["subjects"], smk.input.movements, strict=True):
+    for subject, path in zip(cfg.subjects, smk.input.movements, strict=True):
         trains[subject] = split(read_table(path, "movements"), cfg=cfg)[0]
     space, g_data, avg_data = generic_data(trains, cfg=cfg)
-    weights, scaling = space_tables(space, protocol=cfg["protocol"], subject=GENERIC)
+    weights, scaling = space_tables(space, protocol=cfg.protocol, subject=GENERIC)
     out, inputs = smk.output, smk.input.movements
     write_table(weights, out.weights, "synergy_weights", config=cfg, inputs=inputs)
     write_table(scaling, out.scaling, "scaling", config=cfg, inputs=inputs)

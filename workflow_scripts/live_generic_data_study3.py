@@ -2,15 +2,16 @@
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import generic_data, split
+from synergy_elbow.studies.study3.slices import GenericDataStudy3Slice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg = smk.params.cfg
+    cfg = GenericDataStudy3Slice.model_validate(smk.params.cfg)
     trains = {}
-    for subject, path in zip(cfg["subjects"], smk.input.movements, strict=True):
+    for subject, path in zip(cfg.subjects, smk.input.movements, strict=True):
         trains[subject] = split(read_table(path, "movements"), cfg=cfg)[0]
     _, g_data, avg_data = generic_data(trains, cfg=cfg)  # the space is the zero-phase one
     out, inputs = smk.output, smk.input.movements

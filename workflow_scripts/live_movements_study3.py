@@ -2,19 +2,18 @@
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.live import live_movements, live_rules, read_recording
+from synergy_elbow.studies.study3.slices import LiveMovementsStudy3Slice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, w = smk.params.cfg, smk.wildcards
+    cfg, w = LiveMovementsStudy3Slice.model_validate(smk.params.cfg), smk.wildcards
     rules = live_rules(cfg)
-    recording = read_recording(
-        smk.input.recording, fs_hz=cfg["fs_hz"], importer=smk.params.importer
-    )
+    recording = read_recording(smk.input.recording, fs_hz=cfg.fs_hz, importer=smk.params.importer)
     movements = read_table(smk.input.movements, "movements")
-    columns = list(dict.fromkeys(c for cols in cfg["inputs"].values() for c in cols))
+    columns = list(dict.fromkeys(c for cols in cfg.inputs.values() for c in cols))
     live = live_movements(movements, recording, columns=columns, rules=rules)
     inputs = [smk.input.recording, smk.input.movements]
     write_table(live, smk.output.movements, "movements", config=cfg, inputs=inputs)

@@ -2,6 +2,7 @@
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.live import live_evaluation, live_rules, live_subject
+from synergy_elbow.studies.study3.slices import LiveStudy3Slice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
 
@@ -15,22 +16,23 @@ SCHEMAS = {
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp, out = smk.params.cfg, smk.input, smk.output
+    cfg = LiveStudy3Slice.model_validate(smk.params.cfg)
+    inp, out = smk.input, smk.output
     importer = smk.params.importer
-    subjects = [live_subject(inp, s, cfg=cfg, importer=importer) for s in cfg["subjects"]]
-    names = cfg["export"]
+    subjects = [live_subject(inp, s, cfg=cfg, importer=importer) for s in cfg.subjects]
+    names = cfg.export
     sources = dict(zip(names, zip(inp.zero_phase, inp.causal, strict=True), strict=True))
     exports = dict(zip(names, zip(out.zero_phase, out.causal, strict=True), strict=True))
     ensemble = None
-    if cfg["ensemble"]:
-        ts = dict(zip(cfg["exports"], inp.exports, strict=True))
-        ensemble = (ts[cfg["ensemble"]], ts[cfg["ensemble"].removesuffix("_ensemble")])
+    if cfg.ensemble:
+        ts = dict(zip(cfg.exports, inp.exports, strict=True))
+        ensemble = (ts[cfg.ensemble], ts[cfg.ensemble.removesuffix("_ensemble")])
     tables = live_evaluation(
         sources,
         exports,
         subjects,
         rules=live_rules(cfg),
-        radius_m=cfg["radius_m"],
+        radius_m=cfg.radius_m,
         ensemble=ensemble,
     )
     for key, schema in SCHEMAS.items():

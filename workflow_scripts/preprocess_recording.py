@@ -4,13 +4,14 @@ import logging
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.movements import preprocess_recording
+from synergy_elbow.slices import PreprocessRecordingSlice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    w, cfg = smk.wildcards, smk.params.cfg
+    w, cfg = smk.wildcards, PreprocessRecordingSlice.model_validate(smk.params.cfg)
     keys = {"protocol": w.protocol, "subject": w.subject, "session": w.session}
     source = str(getattr(smk.input, "recording", None) or smk.input.csv)
     events_path = getattr(smk.input, "events", None)

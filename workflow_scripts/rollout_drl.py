@@ -8,21 +8,22 @@ from synergy_elbow.drl.rollout import TrackingError, check_tracking, run_rollout
 from synergy_elbow.io import write_recording
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study2.figures import plot_reach_paths
+from synergy_elbow.studies.study2.slices import RolloutDrlSlice
 from synergy_elbow.tables import to_markdown, write_table, write_text
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, seed = smk.params.cfg, smk.params.seed
+    cfg, seed = RolloutDrlSlice.model_validate(smk.params.cfg), smk.params.seed
     policy = SAC.load(smk.input.policy, device="cpu")
     result = run_rollout(
-        policy, repetitions=cfg["repetitions"], seed=seed, env_kwargs=dict(cfg["reward"])
+        policy, repetitions=cfg.repetitions, seed=seed, env_kwargs=cfg.reward.model_dump()
     )
     tracking = result.tracking_error
     logging.info("fingertip tracking per target (m):\n%s", to_markdown(tracking))
     try:
-        check_tracking(tracking, max_mean_error_m=cfg["max_mean_error_m"], source=smk.input.policy)
+        check_tracking(tracking, max_mean_error_m=cfg.max_mean_error_m, source=smk.input.policy)
     except TrackingError as err:
         logging.error("%s", err)
         raise
@@ -33,7 +34,7 @@ def main(smk) -> None:
     log_run(
         stage="study2",
         rule="rollout_drl",
-        params={"seed": seed, **cfg},
+        params={"seed": seed, **cfg.dump()},
         metrics={
             "mean_error_m": float(tracking["mean_error_m"].mean()),
             "max_error_m": float(tracking["max_error_m"].max()),

@@ -3,6 +3,7 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study1.figures import plot_cross_subject, plot_traces
 from synergy_elbow.studies.study1.names import table_schemas
+from synergy_elbow.studies.study1.slices import StatisticsStudy1Slice
 from synergy_elbow.studies.study1.stats import (
     comparisons,
     correlation_table,
@@ -16,29 +17,29 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg = smk.params.cfg
+    cfg = StatisticsStudy1Slice.model_validate(smk.params.cfg)
+    cs = cfg.cross_subject
     metrics = read_tables(smk.input.metrics, "study1_metrics")
     cross = read_table(smk.input.cross, "study1_cross")
-    layers, inputs = cfg["cross_subject"]["layers"], max(cfg["cross_subject"]["inputs"])
+    layers, inputs = cs.layers, max(cs.inputs)
     corr = correlation_table(metrics, layers=layers, inputs=inputs)
     sets = comparisons(
         metrics,
         cross,
         layers=layers,
         inputs=inputs,
-        cross_inputs=cfg["cross_subject"]["inputs"],
-        alpha=cfg["alpha"],
-        protocols=cfg["cross_subject"]["protocols"],
+        cross_inputs=cs.inputs,
+        alpha=cfg.alpha,
+        protocols=cs.protocols,
     )
-    cs = cfg["cross_subject"]
     tables = numbered_tables(
-        corr, sets, inputs=inputs, cross_inputs=cs["inputs"], protocols=cs["protocols"]
+        corr, sets, inputs=inputs, cross_inputs=cs.inputs, protocols=cs.protocols
     )
-    schemas = table_schemas(cs["inputs"], cs["protocols"])
+    schemas = table_schemas(cs.inputs, cs.protocols)
     write_tables(tables, smk.output, schemas, config=cfg)
     write_text(tables_markdown(corr, sets), smk.output.markdown)
     write_text(
-        summary_markdown(sets, synthetic=cfg["synthetic"], n_subjects=metrics["subject"].nunique()),
+        summary_markdown(sets, synthetic=cfg.synthetic, n_subjects=metrics["subject"].nunique()),
         smk.output.summary,
     )
     plot_cross_subject(cross, smk.output.boxes)

@@ -9,6 +9,7 @@ from synergy_elbow.studies.study2 import stats as st
 from synergy_elbow.studies.study2.data import training_averages
 from synergy_elbow.studies.study2.evaluate import similarity
 from synergy_elbow.studies.study2.names import TABLE_SCHEMAS, parse_model
+from synergy_elbow.studies.study2.slices import StatisticsStudy2Slice
 from synergy_elbow.tables import read_table, read_tables, write_tables, write_text
 from synergy_elbow.tracking import log_run, run_script
 
@@ -20,14 +21,15 @@ def _target_angles(meta: dict) -> dict[int, float]:
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp, out = smk.params.cfg, smk.input, smk.output
+    cfg = StatisticsStudy2Slice.model_validate(smk.params.cfg)
+    inp, out = smk.input, smk.output
     metrics = read_tables(inp.metrics, "study2_metrics")
     reach = read_tables(inp.reach, "study2_reach")
     averages = read_tables(inp.averages, "averages")
-    train = training_averages(averages, session=cfg["train_session"])
-    sim = similarity(train, reference=cfg["subjects"], columns=cfg["columns"])
+    train = training_averages(averages, session=cfg.train_session)
+    sim = similarity(train, reference=cfg.subjects, columns=cfg.columns)
     tracking = read_table(inp.tracking, "study2_tracking")
-    results = st.comparisons(metrics, alpha=cfg["alpha"])
+    results = st.comparisons(metrics, alpha=cfg.alpha)
     tables = st.study2_tables(metrics, reach, sim, results)
     write_tables(tables, out, TABLE_SCHEMAS, config=cfg, inputs=inp.metrics)
     write_text(st.tables_markdown(tables), out.markdown)
@@ -38,8 +40,8 @@ def main(smk) -> None:
             sim,
             tracking,
             results,
-            synthetic=cfg["synthetic"],
-            max_mean_error_m=cfg["max_mean_error_m"],
+            synthetic=cfg.synthetic,
+            max_mean_error_m=cfg.max_mean_error_m,
         ),
         out.summary,
     )
@@ -47,8 +49,8 @@ def main(smk) -> None:
         parse_model(t["model"].iloc[0])[0]: t
         for t in (read_table(p, "study2_predictions") for p in inp.traces)
     }
-    fig.plot_similarity(sim, out.similarity, dofs=cfg["columns"])
-    fig.plot_traces(traces, out.traces, subject=cfg["trace_subject"])
+    fig.plot_similarity(sim, out.similarity, dofs=cfg.columns)
+    fig.plot_traces(traces, out.traces, subject=cfg.trace_subject)
     fig.plot_scenario_a_bars(tables["scenario_a"], out.bars)
     fig.plot_reach_polar(
         tables["reach"], out.polar, target_angle_rad=_target_angles(read_meta(inp.drl_meta))

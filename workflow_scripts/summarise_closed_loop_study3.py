@@ -11,8 +11,8 @@ from synergy_elbow.closed_loop.figures import (
     plot_success,
     summary_markdown,
 )
+from synergy_elbow.closed_loop.slices import SummariseClosedLoopStudy3Slice
 from synergy_elbow.closed_loop.user import make_user
-from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.tables import read_tables, write_table, write_text
 from synergy_elbow.targets import segments_of
@@ -21,23 +21,24 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp, out = smk.params.cfg, smk.input, smk.output
+    cfg = SummariseClosedLoopStudy3Slice.model_validate(smk.params.cfg)
+    inp, out = smk.input, smk.output
     episodes = read_tables(inp.episodes, "closed_loop_episodes")
     table = conditions_table(episodes)
     write_text(episodes.to_csv(index=False), out.csv)
     write_table(table, out.table, "closed_loop_conditions", config=cfg)
     plot_success(table, episodes, out.success)
-    who = cfg["animation_subject"]
+    who = cfg.animation_subject
     frames = read_tables([p for p in inp.frames if f"/{who}/" in p], "closed_loop_frames")
     meta = json.loads(Path(inp.meta).read_text())
-    segments = None if cfg["synthetic"] else segments_of(meta)
-    user = make_user(CohortConfig.model_validate(cfg["cohort"]), smk.params.seed, who, segments)
+    segments = None if cfg.synthetic else segments_of(meta)
+    user = make_user(cfg.cohort, smk.params.seed, who, segments)
     plot_paths(frames, user.targets, out.paths, subject=who)
     shown = ["intact", "locked"] + ([best_model(table)] if best_model(table) else [])
     first = frames[frames["repetition"] == 1]
-    renderer = animate(first, user, shown, out.animation, out.still, fps=cfg["animation_fps"])
+    renderer = animate(first, user, shown, out.animation, out.still, fps=cfg.animation_fps)
     text = summary_markdown(
-        table, synthetic=cfg["synthetic"], renderer=renderer, radius_m=cfg["radius_m"]
+        table, synthetic=cfg.synthetic, renderer=renderer, radius_m=cfg.radius_m
     )
     write_text(text, out.summary)
     log_run(

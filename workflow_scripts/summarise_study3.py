@@ -4,6 +4,7 @@ import pandas as pd
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.names import TABLE_SCHEMAS
+from synergy_elbow.studies.study3.slices import SummariseStudy3Slice
 from synergy_elbow.studies.study3.stats import (
     live_markdown,
     summary_markdown,
@@ -16,7 +17,7 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, inp = smk.params.cfg, smk.input
+    cfg, inp = SummariseStudy3Slice.model_validate(smk.params.cfg), smk.input
     metrics = read_table(inp.metrics, "study3_metrics")
     touch = read_tables([inp.touch, *inp.amputee_touch], "study3_touch")
     similarity = pd.DataFrame()
@@ -35,19 +36,19 @@ def main(smk) -> None:
         cases,
         live_touch,
         live_similarity,
-        amputees=cfg["amputees"],
+        amputees=cfg.amputees,
     )
     write_tables(labelled(tables), smk.output, TABLE_SCHEMAS, config=cfg)
     write_text(tables_markdown(tables), smk.output.markdown)
     summary = summary_markdown(
-        tables, synthetic=cfg["synthetic"], radius_m=cfg["radius_m"], amputees=cfg["amputees"]
+        tables, synthetic=cfg.synthetic, radius_m=cfg.radius_m, amputees=cfg.amputees
     )
     live = live_markdown(
         cases,
         read_table(inp.live_delay, "study3_live_delay"),
         read_table(inp.live_ensemble, "study3_ensemble"),
         tables["live_amputee"],
-        train_filter=cfg["train_filter"],
+        train_filter=cfg.train_filter,
     )
     write_text(summary + "\n".join(live) + "\n", smk.output.summary)
     mean = tables["table_4_1"].set_index("subject").loc["mean"]

@@ -1,6 +1,7 @@
 """Rule summarise_synergies: components kept and variance explained, one row per subject."""
 
 from synergy_elbow.logs import configure_logging
+from synergy_elbow.slices import SummariseSynergiesSlice
 from synergy_elbow.synergy import summarise_subjects
 from synergy_elbow.tables import read_tables, to_markdown, write_table, write_text
 from synergy_elbow.tracking import log_run, run_script
@@ -8,11 +9,12 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
+    cfg = SummariseSynergiesSlice.model_validate(smk.params.cfg)
     variance = read_tables(smk.input.variance, "synergy_variance")
     recon = read_tables(smk.input.reconstruction, "synergy_reconstruction")
     summary = summarise_subjects(variance, recon)
     inputs = [*smk.input.variance, *smk.input.reconstruction]
-    write_table(summary, smk.output.table, "synergy_summary", config=smk.params.cfg, inputs=inputs)
+    write_table(summary, smk.output.table, "synergy_summary", config=cfg, inputs=inputs)
     write_text(summary.to_csv(index=False), smk.output.csv)
     columns = ["n_kept", "ev_first", "ev_first_two", "rmse_kept_deg"]
     cohort = (
@@ -24,7 +26,7 @@ def main(smk) -> None:
     text = (
         f"# Synergies, protocol {smk.wildcards.protocol}\n\n"
         f"Threshold: keep the fewest components explaining more than "
-        f"{smk.params.cfg['variance_threshold']:.0%} of the variance.\n\n"
+        f"{cfg.variance_threshold:.0%} of the variance.\n\n"
         "## Cohort (mean, min, max)\n\n"
         + to_markdown(cohort)
         + "\n## Per subject\n\n"
@@ -38,7 +40,7 @@ def main(smk) -> None:
         stage="synergies",
         rule="summarise_synergies",
         wildcards={"protocol": smk.wildcards.protocol},
-        params=smk.params.cfg,
+        params=cfg,
         metrics=metrics,
         artifacts=[smk.output.markdown],
     )

@@ -3,6 +3,7 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_from_tables
 from synergy_elbow.studies.study3.names import GENERIC
+from synergy_elbow.studies.study3.slices import TrainStudy3Slice
 from synergy_elbow.studies.study3.train import train_input_sets, training_children
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -10,11 +11,12 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, model = smk.params.cfg, smk.wildcards.model
+    cfg = TrainStudy3Slice.model_validate(smk.params.cfg)
+    model = smk.wildcards.model
     space = space_from_tables(
         read_table(smk.input.weights, "synergy_weights"), read_table(smk.input.scaling, "scaling")
     )
-    paths = dict(zip(cfg["inputs"], smk.output.models, strict=True))
+    paths = dict(zip(cfg.inputs, smk.output.models, strict=True))
     tables = train_input_sets(
         read_table(smk.input.targets, "movements"),
         space,

@@ -3,6 +3,7 @@
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_from_tables
 from synergy_elbow.studies.study3.names import GENERIC
+from synergy_elbow.studies.study3.slices import TrainStudy3Slice
 from synergy_elbow.studies.study3.train import train_input_sets
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -10,7 +11,7 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, w = smk.params.cfg, smk.wildcards
+    cfg, w = TrainStudy3Slice.model_validate(smk.params.cfg), smk.wildcards
     space = space_from_tables(
         read_table(smk.input.weights, "synergy_weights"), read_table(smk.input.scaling, "scaling")
     )

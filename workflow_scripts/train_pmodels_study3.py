@@ -2,6 +2,7 @@
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_tables, split, subject_space
+from synergy_elbow.studies.study3.slices import TrainPmodelsStudy3Slice
 from synergy_elbow.studies.study3.train import train_input_sets, training_children
 from synergy_elbow.tables import read_tables, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -9,11 +10,12 @@ from synergy_elbow.tracking import log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, subject = smk.params.cfg, smk.wildcards.subject
+    cfg = TrainPmodelsStudy3Slice.model_validate(smk.params.cfg)
+    subject = smk.wildcards.subject
     movements = read_tables(smk.input.movements, "movements")
     train, _ = split(movements, cfg=cfg)
     space = subject_space(train, cfg=cfg)
-    paths = dict(zip(cfg["inputs"], smk.output.models, strict=True))
+    paths = dict(zip(cfg.inputs, smk.output.models, strict=True))
     tables = train_input_sets(
         train,
         space,
@@ -23,7 +25,7 @@ def main(smk) -> None:
         seed=smk.params.seed,
         model_path=paths,
     )
-    weights, scaling = space_tables(space, protocol=cfg["protocol"], subject=subject)
+    weights, scaling = space_tables(space, protocol=cfg.protocol, subject=subject)
     out, inputs = smk.output, smk.input.movements
     write_table(tables["training"], out.training, "study3_training", config=cfg, inputs=inputs)
     write_table(tables["history"], out.history, "study3_history", config=cfg, inputs=inputs)

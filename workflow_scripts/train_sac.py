@@ -7,20 +7,21 @@ from pathlib import Path
 from synergy_elbow.drl.sac import train_sac
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study2.figures import plot_learning_curve
+from synergy_elbow.studies.study2.slices import TrainSacSlice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg = smk.params.cfg
+    cfg = TrainSacSlice.model_validate(smk.params.cfg)
     checkpoints = Path(smk.output.checkpoints)
     checkpoints.mkdir(parents=True, exist_ok=True)
     model, curve = train_sac(
-        dict(cfg["reward"]),
-        total_steps=cfg["total_steps"],
+        cfg.reward.model_dump(),
+        total_steps=cfg.total_steps,
         seed=smk.params.seed,
-        sac_kwargs=cfg["sac"],
+        sac_kwargs=cfg.sac,
         checkpoint_dir=checkpoints,
         progress=logging.info,
     )
@@ -34,7 +35,7 @@ def main(smk) -> None:
     log_run(
         stage="study2",
         rule="train_sac",
-        params={"seed": smk.params.seed, **cfg},
+        params={"seed": smk.params.seed, **cfg.dump()},
         metrics={
             "final_episode_reward": float(last["episode_reward"].mean()),
             "final_mean_fingertip_error_m": float(last["mean_fingertip_error_m"].mean()),

@@ -7,6 +7,7 @@ from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study1.data import training_averages
 from synergy_elbow.studies.study1.figures import plot_rmse_bars
 from synergy_elbow.studies.study1.names import model_name
+from synergy_elbow.studies.study1.slices import TrainStudy1Slice
 from synergy_elbow.studies.study1.train import grid_spec, train_subject_grid
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import ChildRun, log_run, run_script
@@ -14,11 +15,11 @@ from synergy_elbow.tracking import ChildRun, log_run, run_script
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, subject = smk.params.cfg, smk.wildcards.subject
+    cfg, subject = TrainStudy1Slice.model_validate(smk.params.cfg), smk.wildcards.subject
     scaling = read_table(smk.input.scaling, "scaling")
     weights = read_table(smk.input.weights, "synergy_weights")
     test = read_table(smk.input.test, "movements")
-    if cfg["train_on"] == "movements":
+    if cfg.train_on == "movements":
         train, by_train = read_table(smk.input.train, "movements"), ["movement"]
     else:
         averages = read_table(smk.input.averages, "averages")
@@ -60,8 +61,8 @@ def main(smk) -> None:
                     "methodology": method,
                     "layers": layers,
                     "inputs": n,
-                    **cfg["lstm"],
-                    **cfg["training"],
+                    **cfg.lstm.model_dump(),
+                    **cfg.training.model_dump(),
                 },
                 metrics=values,
                 artifacts=[paths[name]],

@@ -7,6 +7,7 @@ from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.seeding import model_seed
 from synergy_elbow.studies.study2.evaluate import evaluate_fitted
 from synergy_elbow.studies.study2.names import parse_model
+from synergy_elbow.studies.study2.slices import TrainStudy2Slice
 from synergy_elbow.studies.study2.train import fit_named_model
 from synergy_elbow.tables import read_table, read_tables, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -22,7 +23,7 @@ SCHEMAS = {
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
-    cfg, name = smk.params.cfg, smk.wildcards.model
+    cfg, name = TrainStudy2Slice.model_validate(smk.params.cfg), smk.wildcards.model
     kind, subject = parse_model(name)
     inp = smk.input
     averages, movements, drl = (
@@ -51,7 +52,7 @@ def main(smk) -> None:
         stage="study2",
         rule="train_study2",
         wildcards={"model": name},
-        params={**cfg, "seed": seed, "kind": kind, "model_subject": subject},
+        params={**cfg.dump(), "seed": seed, "kind": kind, "model_subject": subject},
         metrics={
             "rmse_deg_mean": float(mean["value"].mean()),
             "epochs": float(result.epochs_run),

@@ -14,6 +14,7 @@ from synergy_elbow.io import load_recording, read_events, read_meta
 from synergy_elbow.io.folder import load_options
 from synergy_elbow.io.plain import check_sidecar_rate
 from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
+from synergy_elbow.slices import PreprocessRecordingSlice
 from synergy_elbow.targets import assign_targets
 
 log = logging.getLogger(__name__)
@@ -45,21 +46,20 @@ def preprocess_recording(
     source: str,
     *,
     keys: Mapping[str, str],
-    cfg: Mapping[str, Any],
+    cfg: PreprocessRecordingSlice,
     importer: Mapping[str, Any],
     required: Sequence[str],
     events_path: str | None = None,
     meta_path: str | None = None,
 ) -> Preprocessed:
-    """The movements of the recording ``source``: ``cfg`` is the ``preprocess`` config
-    slice (``fs_hz``, ``max_gap_s``, ``min_duration_s``, ``filter``, ``segment``),
-    ``importer`` the ``data.importer`` slice, ``required`` the columns the recording must
-    have. With ``events_path`` (cue events) the movements are cut at the cues; with a
-    sidecar ``meta_path`` its rate is checked against the time stamps, an amputee's elbow
-    columns are dropped and, without cues, targets are placed. ``keys`` (protocol, subject,
-    session) become the first columns."""
+    """The movements of the recording ``source``: ``cfg`` is the rule's ``preprocess``
+    config slice, ``importer`` the ``data.importer`` slice, ``required`` the columns the
+    recording must have. With ``events_path`` (cue events) the movements are cut at the
+    cues; with a sidecar ``meta_path`` its rate is checked against the time stamps, an
+    amputee's elbow columns are dropped and, without cues, targets are placed. ``keys``
+    (protocol, subject, session) become the first columns."""
     meta = read_meta(meta_path) if meta_path else {}
-    raw = load_recording(source, fs_hz=cfg["fs_hz"], **load_options(importer))
+    raw = load_recording(source, fs_hz=cfg.fs_hz, **load_options(importer))
     if meta:
         check_sidecar_rate(
             meta, meta_path=meta_path, source=source, data_rate_hz=raw.attrs["source_fs_hz"]
@@ -69,15 +69,15 @@ def preprocess_recording(
     clean = check_recording(
         raw,
         source=source,
-        fs_hz=cfg["fs_hz"],
-        max_gap_s=cfg["max_gap_s"],
-        min_duration_s=cfg["min_duration_s"],
+        fs_hz=cfg.fs_hz,
+        max_gap_s=cfg.max_gap_s,
+        min_duration_s=cfg.min_duration_s,
         required=list(required),
     )
-    filtered = butterworth_lowpass(clean, fs_hz=cfg["fs_hz"], **cfg["filter"])
+    filtered = butterworth_lowpass(clean, fs_hz=cfg.fs_hz, **cfg.filter.model_dump())
     events = read_events(events_path) if events_path else None
     movements = segment_recording(
-        filtered, events, source=source, fs_hz=cfg["fs_hz"], **cfg["segment"]
+        filtered, events, source=source, fs_hz=cfg.fs_hz, **cfg.segment.model_dump()
     )
     if events is None:
         segments = raw.attrs.get("segments", {})

@@ -15,6 +15,7 @@ from synergy_elbow.closed_loop.sim import (
     TaskConfig,
     run_episode,
 )
+from synergy_elbow.closed_loop.slices import ClosedLoopStudy3Slice
 from synergy_elbow.closed_loop.user import ControlConfig, User
 
 log = logging.getLogger(__name__)
@@ -89,13 +90,13 @@ def run_subject(
     return {"episodes": episodes, "frames": pd.concat(frames, ignore_index=True)}
 
 
-def configs(cfg: Mapping) -> tuple[ControlConfig, TaskConfig, float]:
+def configs(cfg: ClosedLoopStudy3Slice) -> tuple[ControlConfig, TaskConfig, float]:
     """The motor-control model, the task and the actuator lag from ``study3.closed_loop``
     (and the touch radius)."""
-    c = cfg["closed_loop"]
+    c = cfg.closed_loop.model_dump()
     control = ControlConfig(**{k: c[k] for k in ControlConfig.__dataclass_fields__ if k in c})
     task = TaskConfig(
-        radius_m=float(cfg["radius_m"]),
+        radius_m=float(cfg.radius_m),
         **{k: c[k] for k in TaskConfig.__dataclass_fields__ if k in c and k != "radius_m"},
     )
     return control, task, float(c["actuator_tau_s"])

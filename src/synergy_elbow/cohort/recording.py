@@ -1,5 +1,6 @@
 """Generation of one recording: plan -> fingertip path -> IK -> sensor model -> tables."""
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +11,7 @@ from synergy_elbow.cohort.geometry import LAYOUTS, p3_rest_angles, required_lean
 from synergy_elbow.cohort.head import head_timeline
 from synergy_elbow.cohort.ik import solve_arm, swivel_of
 from synergy_elbow.cohort.noise import sensor_errors
-from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
+from synergy_elbow.cohort.params import SESSIONS, CohortConfig
 from synergy_elbow.cohort.schedule import Plan, make_plan
 from synergy_elbow.cohort.traits import SubjectTraits, draw_traits, recording_rng
 from synergy_elbow.cohort.trajectory import Excursion, hand_timeline, movement_index, path_bend
@@ -189,8 +190,12 @@ def _check(cfg: CohortConfig, protocol: str, subject: str, session: str) -> None
         raise ValueError(f"unknown protocol {protocol!r}; expected one of {sorted(SESSIONS)}")
     if session not in SESSIONS[protocol]:
         raise ValueError(f"protocol {protocol} has sessions {SESSIONS[protocol]}, not {session!r}")
-    if subject not in subject_ids(cfg, protocol):
-        raise ValueError(f"subject {subject!r} is not in protocol {protocol}")
+    # the id's form, not the cohort's counts: a rule's cohort slice leaves the counts out
+    # (a new subject must not re-generate the others' recordings)
+    if not re.fullmatch(r"[SA]\d{2,}", subject):
+        raise ValueError(
+            f"subject {subject!r}: a synthetic subject id is S<nn> (able-bodied) or A<nn> (amputee)"
+        )
 
 
 def _events(plan: Plan) -> pd.DataFrame:

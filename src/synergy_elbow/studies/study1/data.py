@@ -18,6 +18,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import ELBOW
+from synergy_elbow.config import MethodologyConfig
 from synergy_elbow.preprocess import (
     apply_scaling,
     averages_at_rate,
@@ -25,6 +26,7 @@ from synergy_elbow.preprocess import (
     invert_scaling,
 )
 from synergy_elbow.studies.study1.names import VELOCITY
+from synergy_elbow.studies.study1.slices import TrainStudy1Slice
 from synergy_elbow.synergy import Synergies, read_weights
 
 FloatArray = NDArray[np.float64]
@@ -43,12 +45,9 @@ class Methodology:
         return self.components if self.variant else len(ELBOW)
 
 
-def methodologies(cfg: Mapping[str, Mapping]) -> dict[str, Methodology]:
-    """Methodologies from the config mapping name -> {variant, components} (empty = direct)."""
-    return {
-        name: Methodology(name, spec.get("variant"), int(spec.get("components", 0)))
-        for name, spec in cfg.items()
-    }
+def methodologies(cfg: Mapping[str, MethodologyConfig]) -> dict[str, Methodology]:
+    """Methodologies from the config's name -> {variant, components} (none = direct)."""
+    return {name: Methodology(name, spec.variant, spec.components) for name, spec in cfg.items()}
 
 
 def add_velocities(table: pd.DataFrame, /, *, by: Sequence[str]) -> pd.DataFrame:
@@ -148,11 +147,11 @@ def to_elbow_deg(
     return invert_scaling(elbow, scaling, columns=list(ELBOW))
 
 
-def training_averages(averages: pd.DataFrame, /, *, cfg: Mapping) -> pd.DataFrame:
+def training_averages(averages: pd.DataFrame, /, *, cfg: TrainStudy1Slice) -> pd.DataFrame:
     """The averages a grid trains on (``train_on: averages``): the training session's, on
     the configured time base (``average_time_base``: ``normalised`` samples or the
     recording rate ``fs_hz``)."""
-    train = averages[averages["session"] == cfg["train_session"]]
-    if cfg["average_time_base"] == "fs":
-        train = averages_at_rate(train, fs_hz=cfg["fs_hz"], by=["target"])
+    train = averages[averages["session"] == cfg.train_session]
+    if cfg.average_time_base == "fs":
+        train = averages_at_rate(train, fs_hz=cfg.fs_hz, by=["target"])
     return train

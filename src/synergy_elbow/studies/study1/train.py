@@ -27,6 +27,7 @@ from synergy_elbow.studies.study1.data import (
     to_elbow_deg,
 )
 from synergy_elbow.studies.study1.names import INPUT_SETS, grid_keys, model_name
+from synergy_elbow.studies.study1.slices import TrainStudy1Slice
 from synergy_elbow.train import (
     TrainConfig,
     make_windows,
@@ -62,15 +63,15 @@ class GridSpec:
         return max(self.layers), max(self.inputs)
 
 
-def grid_spec(cfg: Mapping) -> GridSpec:
-    """The grid of the study1 config slice (rule ``train_study1``)."""
+def grid_spec(cfg: TrainStudy1Slice) -> GridSpec:
+    """The grid of the rule's config slice."""
     return GridSpec(
-        methods=methodologies(cfg["methodologies"]),
-        layers=cfg["layers"],
-        inputs=cfg["inputs"],
-        window=cfg["window"],
-        model=cfg["lstm"],
-        train=TrainConfig(**cfg["training"], seed=0),
+        methods=methodologies(cfg.methodologies),
+        layers=cfg.layers,
+        inputs=cfg.inputs,
+        window=cfg.window,
+        model=cfg.lstm.model_dump(),
+        train=TrainConfig(**cfg.training.model_dump(), seed=0),
     )
 
 

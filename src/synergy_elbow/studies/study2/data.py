@@ -1,11 +1,11 @@
 """Study 2 training data: DRL-Data, the Human-Avg average, scarce data."""
 
 import logging
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
 
 import pandas as pd
 
+from synergy_elbow.config import ScenarioBConfig
 from synergy_elbow.studies.study2.names import DRL
 
 log = logging.getLogger(__name__)
@@ -53,13 +53,14 @@ def training_data(
     movements: pd.DataFrame | None = None,
     drl_movements: pd.DataFrame | None = None,
     human_avg: str = "mean",
-    scenario_b: Mapping[str, Any] | None = None,
+    scenario_b: ScenarioBConfig | None = None,
 ) -> list[pd.DataFrame]:
     """The training sequences of one model kind (degrees, the ``columns`` kept).
 
     ``averages``: the DRL averages (``DRL``) or the other subjects' averages
     (``HumanAvg``); ``movements``: the subject's training movements (``Sparse``,
-    ``Hybrid``); ``drl_movements``: the DRL rollout's movements (``Hybrid``).
+    ``Hybrid``); ``drl_movements``: the DRL rollout's movements (``Hybrid``);
+    ``scenario_b``: the targets and the repetition those two take.
     """
     keep = list(columns)
     if kind in ("DRL", "HumanAvg"):
@@ -70,15 +71,17 @@ def training_data(
             return [g[keep] for g in split_sequences(mean, by="target")]
         by = ["subject", "target"] if kind == "HumanAvg" else ["target"]
         return [g[keep] for _, g in averages.groupby(by, sort=True)]
-    b = dict(scenario_b or {})
+    b = scenario_b
     if movements is None:
         raise ValueError(f"training_data: {kind} needs the subject's movements")
-    own = pick_repetition(movements, targets=b["human_targets"], repetition=b["repetition"])
+    if b is None:
+        raise ValueError(f"training_data: {kind} needs scenario_b")
+    own = pick_repetition(movements, targets=b.human_targets, repetition=b.repetition)
     sequences = [g[keep] for g in split_sequences(own, by="movement")]
     if kind == "Hybrid":
         if drl_movements is None:
             raise ValueError("training_data: Hybrid needs the DRL movements")
-        drl = pick_repetition(drl_movements, targets=b["drl_targets"], repetition=b["repetition"])
+        drl = pick_repetition(drl_movements, targets=b.drl_targets, repetition=b.repetition)
         sequences += [g[keep] for g in split_sequences(drl, by="movement")]
     return sequences
 

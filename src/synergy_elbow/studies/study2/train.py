@@ -9,10 +9,12 @@ import pandas as pd
 from torch import nn
 
 from synergy_elbow.angles import ELBOW
+from synergy_elbow.config import CnnLstmConfig, TrainingConfig
 from synergy_elbow.models import ModelSpec
 from synergy_elbow.preprocess import apply_scaling, fit_scaling, invert_scaling
 from synergy_elbow.studies.study2.data import split_sequences, training_averages, training_data
 from synergy_elbow.studies.study2.names import parse_model
+from synergy_elbow.studies.study2.slices import TrainStudy2Slice
 from synergy_elbow.train import (
     Progress,
     TrainConfig,
@@ -58,8 +60,8 @@ def fit_elbow_model(
     *,
     inputs: Sequence[str],
     window: int,
-    network: Mapping[str, Any],
-    training: Mapping[str, Any],
+    network: CnnLstmConfig,
+    training: TrainingConfig,
     seed: int,
     progress: Progress | None = None,
 ) -> FittedModel:
@@ -73,8 +75,8 @@ def fit_elbow_model(
     columns = [*inputs, *ELBOW]
     scaling = fit_scaling(pd.concat(list(sequences), ignore_index=True), columns=columns)
     X, Y, index = _windows(sequences, scaling, inputs, window)
-    spec = ModelSpec("cnn_lstm", len(inputs), len(ELBOW), **dict(network))
-    cfg = TrainConfig(**dict(training), seed=seed)
+    spec = ModelSpec("cnn_lstm", len(inputs), len(ELBOW), **network.model_dump())
+    cfg = TrainConfig(**training.model_dump(), seed=seed)
     result = fit_model(spec, X, Y, cfg, index=index, progress=progress)
     extra = realtime_extra(inputs, scaling, outputs=ELBOW, window=window)
     extra |= {"n_windows": len(X), "n_sequences": len(sequences)}
@@ -108,7 +110,7 @@ def fit_named_model(
     name: str,
     /,
     *,
-    cfg: Mapping[str, Any],
+    cfg: TrainStudy2Slice,
     seed: int,
     averages: pd.DataFrame | None = None,
     movements: pd.DataFrame | None = None,
@@ -120,24 +122,26 @@ def fit_named_model(
     kind, _ = parse_model(name)
     sequences = training_data(
         kind,
-        columns=[*cfg["inputs"], *ELBOW],
+        columns=[*cfg.inputs, *ELBOW],
         averages=None
         if averages is None
-        else training_averages(averages, session=cfg["train_session"]),
+        else training_averages(averages, session=cfg.train_session),
         movements=movements,
         drl_movements=drl_movements,
-        human_avg=cfg["human_avg"],
-        scenario_b=cfg["scenario_b"],
+        human_avg=cfg.human_avg,
+        scenario_b=cfg.scenario_b,
     )
     progress = (
-        None if log is None else progress_logger(name, TrainConfig(**cfg["training"]), log=log)
+        None
+        if log is None
+        else progress_logger(name, TrainConfig(**cfg.training.model_dump()), log=log)
     )
     return fit_elbow_model(
         sequences,
-        inputs=cfg["inputs"],
-        window=cfg["window"],
-        network=cfg["network"],
-        training=cfg["training"],
+        inputs=cfg.inputs,
+        window=cfg.window,
+        network=cfg.network,
+        training=cfg.training,
         seed=seed,
         progress=progress,
     )

@@ -32,6 +32,7 @@ from synergy_elbow.preprocess import (
     time_normalise,
 )
 from synergy_elbow.studies.study3.names import VARIANT
+from synergy_elbow.studies.study3.slices import GenericDataStudy3Slice, SpaceSlice, SplitSlice
 from synergy_elbow.synergy import Synergies, fit_synergies, read_weights, stack_movements
 
 log = logging.getLogger(__name__)
@@ -240,48 +241,48 @@ def input_sequences(
 # --- jobs ----------------------------------------------------------------------------------------
 
 
-def subject_space(train: pd.DataFrame, /, *, cfg: Mapping) -> SynergySpace:
+def subject_space(train: pd.DataFrame, /, *, cfg: SpaceSlice) -> SynergySpace:
     """A subject's own synergy space from the averages of its training repetitions."""
-    averages = averages_with_time(train, n_samples=cfg["n_samples"])
+    averages = averages_with_time(train, n_samples=cfg.n_samples)
     return fit_space(
         averages,
-        dofs=cfg["synergy_dofs"],
-        variance_threshold=cfg["variance_threshold"],
-        components=cfg["components"],
+        dofs=cfg.synergy_dofs,
+        variance_threshold=cfg.variance_threshold,
+        components=cfg.components,
     )
 
 
-def split(movements: pd.DataFrame, /, *, cfg: Mapping) -> tuple[pd.DataFrame, pd.DataFrame]:
+def split(movements: pd.DataFrame, /, *, cfg: SplitSlice) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``split_train_test`` with the study-3 config slice."""
     return split_train_test(
         movements,
-        train_session=cfg["train_session"],
-        test_session=cfg["test_session"],
-        test_repetitions=cfg["test_repetitions"],
+        train_session=cfg.train_session,
+        test_session=cfg.test_session,
+        test_repetitions=cfg.test_repetitions,
     )
 
 
 def generic_data(
-    trains: Mapping[str, pd.DataFrame], /, *, cfg: Mapping
+    trains: Mapping[str, pd.DataFrame], /, *, cfg: GenericDataStudy3Slice
 ) -> tuple[SynergySpace, pd.DataFrame, pd.DataFrame]:
     """The generalised synergy space (pooled training averages of every subject), the
     G-Model data (the first ``generic_repetitions`` per target of each subject) and the
     G-Model-AVG data (the across-subject average per target), both movements tables."""
-    averages = [averages_with_time(t, n_samples=cfg["n_samples"]) for t in trains.values()]
+    averages = [averages_with_time(t, n_samples=cfg.n_samples) for t in trains.values()]
     space = fit_space(
         pool_averages(averages),
-        dofs=cfg["synergy_dofs"],
-        variance_threshold=cfg["variance_threshold"],
-        components=cfg["components"],
+        dofs=cfg.synergy_dofs,
+        variance_threshold=cfg.variance_threshold,
+        components=cfg.components,
     )
     parts = []
     for i, train in enumerate(trains.values()):
-        part = first_repetitions(train, n=cfg["generic_repetitions"])
+        part = first_repetitions(train, n=cfg.generic_repetitions)
         part["movement"] = part["movement"].astype("int64") + 100_000 * i
         parts.append(part)
     g_data = pd.concat(parts, ignore_index=True)
-    avg = across_subject_average(averages, time_base=cfg["average_time_base"], fs_hz=cfg["fs_hz"])
-    avg = avg.assign(protocol=cfg["protocol"], subject="average", session=cfg["train_session"])
+    avg = across_subject_average(averages, time_base=cfg.average_time_base, fs_hz=cfg.fs_hz)
+    avg = avg.assign(protocol=cfg.protocol, subject="average", session=cfg.train_session)
     avg["target"] = pd.array(avg["target"], dtype="Int64")
     avg["repetition"] = pd.array(avg["repetition"], dtype="Int64")
     avg["onset_s"] = 0.0

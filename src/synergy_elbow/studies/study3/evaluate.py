@@ -18,6 +18,7 @@ from synergy_elbow.studies.study3.reach import (
     path_similarity,
     touches,
 )
+from synergy_elbow.studies.study3.slices import EvalSubjectsSlice
 from synergy_elbow.studies.study3.train import predict_elbow
 from synergy_elbow.targets import target_positions
 from synergy_elbow.train import load_model
@@ -165,7 +166,7 @@ def healthy_similarity(subjects: Sequence[EvalSubject]) -> pd.DataFrame:
 
 
 def load_subject(
-    name: str, movement_paths: Sequence[str], meta_path: str, /, *, cfg: Mapping
+    name: str, movement_paths: Sequence[str], meta_path: str, /, *, cfg: EvalSubjectsSlice
 ) -> EvalSubject:
     """A subject's test movements (able-bodied: the held-out split; amputee: every
     movement of the training session) with its sidecar's arm and targets."""
@@ -179,9 +180,9 @@ def load_subject(
     if all(c in movements.columns for c in ELBOW):
         movements = split(movements, cfg=cfg)[1]
     else:
-        movements = movements[movements["session"] == cfg["train_session"]]
+        movements = movements[movements["session"] == cfg.train_session]
     meta = json.loads(Path(meta_path).read_text())
-    arm = arm_of(meta, mode=cfg["arm"], fixed=cfg["fixed_arm"])
+    arm = arm_of(meta, mode=cfg.arm, fixed=cfg.fixed_arm)
     return eval_subject(name, movements, meta, arm)
 
 

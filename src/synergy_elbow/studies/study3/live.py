@@ -36,6 +36,7 @@ from synergy_elbow.studies.study3.evaluate import (
 )
 from synergy_elbow.studies.study3.names import CASES
 from synergy_elbow.studies.study3.reach import touches
+from synergy_elbow.studies.study3.slices import LivePathSlice, LiveSubjectsSlice
 from synergy_elbow.studies.study3.train import predict_elbow
 
 log = logging.getLogger(__name__)
@@ -43,20 +44,21 @@ log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 
 
-def live_rules(cfg: Mapping) -> LiveConfig:
+def live_rules(cfg: LivePathSlice) -> LiveConfig:
     """The live path's rules from the config slice: ``filter`` (preprocess cut-off and
-    order), ``fs_hz`` and ``live`` (input bound, range of motion, sequence limits, unsure)."""
-    live = dict(cfg["live"])
+    order), ``fs_hz`` and ``live`` (the causal filter on or off, input bound, range of
+    motion, sequence limits, unsure)."""
+    live = cfg.live
     return LiveConfig(
-        filter=bool(live.get("filter", True)),
-        cutoff_hz=float(cfg["filter"]["cutoff_hz"]),
-        order=int(cfg["filter"]["order"]),
-        fs_hz=float(cfg["fs_hz"]),
-        input_bound_deg=float(live["input_bound_deg"]),
-        rom_deg={k: (float(v[0]), float(v[1])) for k, v in live["rom_deg"].items()},
-        max_jump=int(live["max_jump"]),
-        resync_frames=int(live["resync_frames"]),
-        unsure_sd_deg=float(live["unsure_sd_deg"] or np.inf),
+        filter=bool(live.filter),
+        cutoff_hz=float(cfg.filter.cutoff_hz),
+        order=int(cfg.filter.order),
+        fs_hz=float(cfg.fs_hz),
+        input_bound_deg=float(live.input_bound_deg),
+        rom_deg={k: (float(v[0]), float(v[1])) for k, v in live.rom_deg.items()},
+        max_jump=int(live.max_jump),
+        resync_frames=int(live.resync_frames),
+        unsure_sd_deg=float(live.unsure_sd_deg or np.inf),
     )
 
 
@@ -260,7 +262,7 @@ def read_recording(path: str, *, fs_hz: float, importer: Mapping) -> pd.DataFram
     return load_recording(path, fs_hz=fs_hz, **load_options(dict(importer or {})))
 
 
-def live_subject(smk_input, name: str, *, cfg: Mapping, importer: Mapping) -> LiveSubject:
+def live_subject(smk_input, name: str, *, cfg: LiveSubjectsSlice, importer: Mapping) -> LiveSubject:
     """A subject's named rule inputs (``recording_<s>``, ``movements_<s>``, ``meta_<s>``)
     as a :class:`LiveSubject` (test movements as ``evaluate.load_subject`` splits them)."""
     from synergy_elbow.studies.study3.evaluate import load_subject
@@ -269,7 +271,7 @@ def live_subject(smk_input, name: str, *, cfg: Mapping, importer: Mapping) -> Li
     paths = [movements] if isinstance(movements, str) else list(movements)
     subject = load_subject(name, paths, getattr(smk_input, f"meta_{name}"), cfg=cfg)
     recording = read_recording(
-        getattr(smk_input, f"recording_{name}"), fs_hz=cfg["fs_hz"], importer=importer
+        getattr(smk_input, f"recording_{name}"), fs_hz=cfg.fs_hz, importer=importer
     )
     return LiveSubject(subject, recording)
 

@@ -13,6 +13,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import SHOULDER
+from synergy_elbow.config import ArmConfig
 from synergy_elbow.kinematics import ArmSegments, fingertip
 from synergy_elbow.preprocess import time_normalise
 from synergy_elbow.targets import segments_of
@@ -21,14 +22,12 @@ FloatArray = NDArray[np.float64]
 AXES = ("x", "y", "z")
 
 
-def arm_of(meta: Mapping[str, Any], *, mode: str, fixed: Mapping[str, float]) -> ArmSegments:
+def arm_of(meta: Mapping[str, Any], *, mode: str, fixed: ArmConfig) -> ArmSegments:
     """The arm of a recording: its sidecar segments (``mode="sidecar"``, when present) or
     the fixed arm (shoulder at the thorax origin)."""
     if mode == "sidecar" and "segments" in meta:
         return segments_of(meta)
-    return ArmSegments(
-        float(fixed["upper_arm_m"]), float(fixed["forearm_m"]), float(fixed["hand_m"])
-    )
+    return ArmSegments(float(fixed.upper_arm_m), float(fixed.forearm_m), float(fixed.hand_m))
 
 
 def fingertip_path(frame: pd.DataFrame, elbow_deg: FloatArray, arm: ArmSegments) -> FloatArray:

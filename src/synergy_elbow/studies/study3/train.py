@@ -17,6 +17,7 @@ from synergy_elbow.studies.study3.data import (
     ordered_rows,
     space_from_extra,
 )
+from synergy_elbow.studies.study3.slices import TrainStudy3Slice
 from synergy_elbow.train import (
     TrainConfig,
     TrainResult,
@@ -141,7 +142,7 @@ def train_input_sets(
     space: SynergySpace,
     /,
     *,
-    cfg: Mapping,
+    cfg: TrainStudy3Slice,
     model: str,
     model_subject: str,
     seed: int,
@@ -151,14 +152,15 @@ def train_input_sets(
     member: int = 1,
 ) -> dict[str, pd.DataFrame]:
     """Train, save and tabulate one model per input set of ``model_path`` (keys of
-    ``cfg["inputs"]``). ``inputs_data`` and ``input_filter``: the network's inputs and
+    ``cfg.inputs``). ``inputs_data`` and ``input_filter``: the network's inputs and
     their name (``fit_space_model``); ``member`` > 1: an ensemble member, its own seed."""
     from synergy_elbow.train import save_model
 
     rows, histories = [], []
-    base = TrainConfig(**cfg["training"], progress_every=5)
-    sets = {k: v for k, v in cfg["inputs"].items() if k in model_path}
-    warm_up(len(next(iter(sets.values()))), cfg["network"], threads=base.threads)
+    base = TrainConfig(**cfg.training.model_dump(), progress_every=5)
+    network = cfg.network.model_dump()
+    sets = {k: v for k, v in cfg.inputs.items() if k in model_path}
+    warm_up(len(next(iter(sets.values()))), network, threads=base.threads)
     for i, (inputs, columns) in enumerate(sets.items(), start=1):
         keys = {"model": model, "inputs": inputs, "model_subject": model_subject}
         seed_name = f"{model}_{inputs}_{model_subject}" + (f"_m{member}" if member > 1 else "")
@@ -169,10 +171,10 @@ def train_input_sets(
             train,
             space,
             columns=columns,
-            network=cfg["network"],
+            network=network,
             train_cfg=seeded(base, seed, seed_name),
-            window=cfg["window"],
-            stride=cfg["train_stride"],
+            window=cfg.window,
+            stride=cfg.train_stride,
             label=name,
             meta={**keys, "input_filter": input_filter, "member": member},
             inputs_data=inputs_data,
@@ -201,15 +203,18 @@ def warm_up(n_inputs: int, network: Mapping[str, float], *, threads: int) -> Non
         torch.set_num_threads(previous)
 
 
-def training_children(training: pd.DataFrame, paths: Mapping[str, str], params: Mapping) -> list:
+def training_children(
+    training: pd.DataFrame, paths: Mapping[str, str], cfg: TrainStudy3Slice
+) -> list:
     """One MLflow child run per trained model (its training facts as metrics)."""
     from synergy_elbow.tracking import ChildRun
 
     facts = ("n_movements", "n_windows", "epochs", "best_epoch", "train_s", "n_parameters")
+    shared = {**cfg.network.model_dump(), **cfg.training.model_dump()}
     return [
         ChildRun(
             f"{r['model']}_{r['inputs']}_{r['model_subject']}",
-            params={**params["network"], **params["training"], "inputs": r["inputs"]},
+            params={**shared, "inputs": r["inputs"]},
             metrics={k: float(r[k]) for k in facts},
             artifacts=[paths[r["inputs"]]],
         )

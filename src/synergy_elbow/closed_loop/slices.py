@@ -1,0 +1,76 @@
+"""The config slices of the closed loop's rules (rules/closed_loop.smk; issue 12).
+
+Torch-free and cheap to import: the rule file builds every ``cfg`` param with
+``<Slice>.of(config, ...)`` at parse time. Context the rule file discovers comes in as
+keywords: ``synthetic``, ``exports`` (every export, the ensemble last) and
+``animation_subject``.
+"""
+
+from typing import Any
+
+from pydantic import ConfigDict, Field, create_model
+
+from synergy_elbow.cohort.params import CohortConfig
+from synergy_elbow.config import ClosedLoopConfig, RuleSlice
+
+Raw = dict[str, Any]
+
+_NOT_IN_EPISODES = ("subjects", "animation_subject", "animation_fps")
+EpisodeConfig = create_model(
+    "EpisodeConfig",
+    __config__=ConfigDict(extra="forbid", frozen=True),
+    __doc__="``study3.closed_loop`` without whom to simulate and the animation: what the "
+    "episodes read (its fields, types and descriptions).",
+    **{
+        k: (f.annotation, f)
+        for k, f in ClosedLoopConfig.model_fields.items()
+        if k not in _NOT_IN_EPISODES
+    },
+)
+
+
+class _UsersSlice(RuleSlice):
+    """The simulated users: the cohort, whether it is the data, and the touch radius."""
+
+    cohort: CohortConfig = Field(description="data.synthetic: the simulated users' cohort")
+    synthetic: bool = Field(description="the data are that cohort (else: sidecar arms)")
+    radius_m: float = Field(description="study3.touch_radius_m")
+
+    @classmethod
+    def take(cls, config: Raw, **context: Any) -> Raw:
+        return {
+            "cohort": config["data"]["synthetic"],
+            "synthetic": context["synthetic"],
+            "radius_m": config["study3"]["touch_radius_m"],
+        }
+
+
+class ClosedLoopStudy3Slice(_UsersSlice):
+    """One subject's episodes under every export (rule closed_loop_study3)."""
+
+    closed_loop: EpisodeConfig
+    exports: list[str] = Field(description="every export, the ensemble last")
+
+    @classmethod
+    def take(cls, config: Raw, **context: Any) -> Raw:
+        c = config["study3"]["closed_loop"]
+        return {
+            **super().take(config, **context),
+            "closed_loop": {k: c[k] for k in EpisodeConfig.model_fields},
+            "exports": context["exports"],
+        }
+
+
+class SummariseClosedLoopStudy3Slice(_UsersSlice):
+    """The tables, the animated subject, the summary (rule summarise_closed_loop_study3)."""
+
+    animation_subject: str = Field(description="closed_loop.animation_subject, else the first")
+    animation_fps: int
+
+    @classmethod
+    def take(cls, config: Raw, **context: Any) -> Raw:
+        return {
+            **super().take(config, **context),
+            "animation_subject": context["animation_subject"],
+            "animation_fps": config["study3"]["closed_loop"]["animation_fps"],
+        }
