@@ -1,6 +1,6 @@
 # Stage data: the embedded synthetic cohort (or a folder of recordings) and its sanity report.
 
-from synergy_elbow.slices import GenerateRecordingSlice
+from synergy_elbow.slices import CohortSanitySlice, GenerateRecordingSlice
 
 if SYNTHETIC:
 
@@ -66,6 +66,7 @@ rule cohort_sanity:
         mem_mb=1000,
         runtime=10,
     params:
+        cfg=CohortSanitySlice.of(config),
         without_elbow={
             f"{p}/{s}": why
             for p in PROTOCOLS

@@ -1,6 +1,7 @@
 """Properties of the cohort sanity report."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from synergy_elbow import sanity
@@ -76,3 +77,27 @@ def test_plot_sanity_writes_png(rec, metrics, tmp_path) -> None:
         metrics, sanity.published_reference(), tmp_path / "s.png", profiles=prof
     )
     assert out.exists() and out.stat().st_size > 10_000
+
+
+def _movements(rec, step: int):
+    """The recording's true movements as a pipeline ``movements`` table, every ``step``-th
+    sample (a pipeline rate of fs / step)."""
+    s = rec.samples.iloc[::step]
+    parts = []
+    for k, b in enumerate(rec.truth.itertuples()):
+        part = s[(s["time_s"] >= b.onset_s) & (s["time_s"] <= b.offset_s)]
+        parts.append(part.assign(movement=k, onset_s=b.onset_s, time_s=part["time_s"] - b.onset_s))
+    keys = {k: rec.meta[k] for k in ("protocol", "subject", "session")}
+    return pd.concat(parts, ignore_index=True).assign(**keys)
+
+
+def test_cohort_metrics_use_the_pipelines_rate_not_the_recordings(rec) -> None:
+    """Movements resampled to another rate than the recording's (preprocess.fs_hz against
+    the metadata's fs_hz) keep their reach speeds: the speed is differentiated at the rate
+    the movements have."""
+    key = (rec.meta["protocol"], rec.meta["subject"], rec.meta["session"])
+    at_fs, *_ = sanity.cohort_metrics([_movements(rec, 1)], {key: rec.meta}, fs_hz=120.0)
+    at_half, *_ = sanity.cohort_metrics([_movements(rec, 2)], {key: rec.meta}, fs_hz=60.0)
+    ratio = at_half["peak_speed_m_s"].median() / at_fs["peak_speed_m_s"].median()
+    assert rec.meta["fs_hz"] == 120.0
+    assert ratio == pytest.approx(1.0, abs=0.03)

@@ -170,7 +170,7 @@ def test_cohort_sanity_script_reports_every_metric_and_joint(tmp_path, recording
         tmp_path,
         input={"movements": [str(movements)], "meta": [str(recording.with_suffix(".json"))]},
         output=out,
-        params={"without_elbow": {"P3/A01": "amputee in its sidecar"}},
+        params={"cfg": {"fs_hz": 120.0}, "without_elbow": {"P3/A01": "amputee in its sidecar"}},
     )
     script("cohort_sanity")(job)
     text = Path(out["summary_md"]).read_text()

@@ -10,23 +10,25 @@ from synergy_elbow.sanity import (
     report_markdown,
     summarise,
 )
+from synergy_elbow.slices import CohortSanitySlice
 from synergy_elbow.tables import read_table, write_table, write_text
 from synergy_elbow.tracking import log_run, run_script
 
 
 def main(smk) -> None:
     configure_logging(smk.log[0])
+    cfg = CohortSanitySlice.model_validate(smk.params.cfg)
     metas = {}
     for path in smk.input.meta:
         meta = read_meta(path)
         metas[meta.get("protocol"), meta.get("subject"), meta.get("session")] = meta
     recordings = (read_table(path, "movements") for path in smk.input.movements)
-    metrics, angles, profiles = cohort_metrics(recordings, metas)
+    metrics, angles, profiles = cohort_metrics(recordings, metas, fs_hz=cfg.fs_hz)
     reference = published_reference()
     summary = summarise(metrics)
     ranges = joint_range_summary(angles, reference)
     inputs = [*smk.input.movements, *smk.input.meta]
-    write_table(metrics, smk.output.metrics, "sanity_metrics", inputs=inputs)
+    write_table(metrics, smk.output.metrics, "sanity_metrics", config=cfg, inputs=inputs)
     write_text(summary.to_csv(index=False), smk.output.summary_csv)
     without_elbow = dict(smk.params.without_elbow)
     write_text(report_markdown(summary, ranges, reference, without_elbow), smk.output.summary_md)
@@ -34,6 +36,7 @@ def main(smk) -> None:
     log_run(
         stage="data",
         rule="cohort_sanity",
+        params=cfg,
         metrics={"n_movements": len(metrics), "joints_within_rom": int(ranges["within_rom"].sum())},
         artifacts=[smk.output.figure, smk.output.summary_md],
     )

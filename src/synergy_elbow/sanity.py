@@ -253,12 +253,16 @@ def _recording_metrics(movements: pd.DataFrame, meta: dict) -> tuple[pd.DataFram
 
 
 def cohort_metrics(
-    recordings: Iterable[pd.DataFrame], metas: Mapping[tuple[str, str, str], dict]
+    recordings: Iterable[pd.DataFrame],
+    metas: Mapping[tuple[str, str, str], dict],
+    *,
+    fs_hz: float,
 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """Reach metrics, joint angles and speed profiles of every recording's detected
-    movements (``movements`` tables; ``metas`` by protocol, subject and session). A
-    recording whose metadata has no anthropometry (``segments``) gives angles only: no
-    fingertip, no hand-space metrics. Profiles' movement numbers are made unique."""
+    movements (``movements`` tables at the pipeline's rate ``fs_hz``, whatever rate the
+    recording's metadata gives; ``metas`` by protocol, subject and session). A recording
+    whose metadata has no anthropometry (``segments``) gives angles only: no fingertip, no
+    hand-space metrics. Profiles' movement numbers are made unique."""
     frames, angles, profiles = [], [], []
     for movements in recordings:
         key = tuple(movements[["protocol", "subject", "session"]].iloc[0])
@@ -266,7 +270,7 @@ def cohort_metrics(
         meta = metas.get(key, {})
         if "segments" not in meta:
             continue
-        metrics, profile = _recording_metrics(movements, meta)
+        metrics, profile = _recording_metrics(movements, {**meta, "fs_hz": fs_hz})
         profiles.append(profile.assign(movement=profile["movement"] + 10_000 * len(profiles)))
         frames.append(metrics.assign(protocol=key[0], subject=key[1], session=key[2]))
     return (

@@ -90,3 +90,16 @@ class SummariseSynergiesSlice(RuleSlice):
     @classmethod
     def take(cls, config: dict[str, Any], **context: Any) -> dict[str, Any]:
         return {"variance_threshold": config["synergies"]["variance_threshold"]}
+
+
+class CohortSanitySlice(RuleSlice):
+    """The cohort sanity report (rule ``cohort_sanity``)."""
+
+    fs_hz: float = Field(
+        description="the pipeline movements' rate (preprocess.fs_hz), Hz: the recordings' "
+        "metadata give their raw rate, which the importer resampled"
+    )
+
+    @classmethod
+    def take(cls, config: dict[str, Any], **context: Any) -> dict[str, Any]:
+        return {"fs_hz": config["preprocess"]["fs_hz"]}
