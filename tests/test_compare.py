@@ -45,3 +45,29 @@ def test_a_changed_value_a_dtype_and_a_missing_table_are_named(tmp_path, capsys)
     assert why["results/s/z.parquet"] == "only before"
     assert main([str(a), str(b)]) == 1
     assert "3 tables, 0 identical, 3 differ" in capsys.readouterr().out
+
+
+def test_a_renamed_and_an_added_column_compare_as_declared(tmp_path, capsys):
+    """Study 3's vocabulary change: ``model`` (the kind) became ``kind``, and ``model`` now
+    holds a new name; declared, the tables compare equal, and a changed value still counts.
+    A table that had both already (study 2) is compared as it is."""
+    before = _table(model=["p", "g"])
+    after = before.rename(columns={"model": "kind"}).assign(model=["p_3dof_S01", "g_3dof"])
+    study2 = _table(model=["HumanAvg_S01", "DRL"], kind=["HumanAvg", "DRL"])
+    a = _run(tmp_path / "a", {"s/x.parquet": before, "s/y.parquet": before, "t.parquet": study2})
+    b = _run(
+        tmp_path / "b",
+        {
+            "s/x.parquet": after,
+            "s/y.parquet": after.assign(kind=["p", "gavg"]),
+            "t.parquet": study2,
+        },
+    )
+    assert len(compare_runs(a, b)[1]) == 2
+    n, diffs = compare_runs(a, b, renamed={"model": "kind"}, added=["model"])
+    assert [(d.path, d.why) for d in diffs] == [
+        ("results/s/y.parquet", "column kind, row 1: 'g' before, 'gavg' after")
+    ]
+    argv = [str(a), str(b), "--renamed", "model=kind", "--added", "model"]
+    assert main(argv) == 1
+    assert "3 tables, 2 identical, 1 differ" in capsys.readouterr().out

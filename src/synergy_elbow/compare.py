@@ -7,12 +7,19 @@ same files, columns, dtypes, rows in the same order and exactly equal values (Na
 NaN). The tables' schema names ride in the Parquet metadata and are not compared. It prints
 one line per differing file and exits 1 if any differs, so a refactor can show that it
 changed no number (issue 12).
+
+A refactor that renames a column says so: ``--renamed OLD=NEW`` compares the before run's
+``OLD`` with the after run's ``NEW`` (in a table that has no ``NEW`` before), ``--added NAME``
+leaves a column that only the after run has out (each table's rows and every other column
+must still be identical; where either option touches a table, the columns' order is not
+compared).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,11 +52,26 @@ def _comparable(path: Path) -> pd.DataFrame:
     return table.drop(columns=[c for c in table.columns if c in WALL_TIME_COLUMNS])
 
 
-def compare_table(before: Path, after: Path) -> str | None:
-    """Why two tables differ, or None when they are identical (wall time aside)."""
+def compare_table(
+    before: Path,
+    after: Path,
+    *,
+    renamed: Mapping[str, str] | None = None,
+    added: Collection[str] = (),
+) -> str | None:
+    """Why two tables differ, or None when they are identical (wall time aside; a column
+    ``renamed`` old -> new, one ``added`` by the after run)."""
     a, b = _comparable(before), _comparable(after)
+    # a table that has the new name already (study 2's kind) keeps its columns as they are
+    rename = {o: n for o, n in (renamed or {}).items() if o in a.columns and n not in a.columns}
+    a = a.rename(columns=rename)
+    dropped = [c for c in added if c in b.columns and c not in a.columns]
+    touched = bool(rename or dropped)
+    b = b.drop(columns=dropped)
     if set(a.columns) != set(b.columns):
         return f"columns {sorted(set(a.columns) ^ set(b.columns))} in one run only"
+    if touched:
+        return compare_values(a, b[list(a.columns)])
     if list(a.columns) != list(b.columns):
         same = compare_values(a, b[list(a.columns)])
         return "columns in another order" + (" (values identical)" if same is None else f"; {same}")
@@ -71,13 +93,19 @@ def compare_values(a: pd.DataFrame, b: pd.DataFrame) -> str | None:
     return None
 
 
-def compare_runs(before: str | Path, after: str | Path) -> tuple[int, list[Difference]]:
+def compare_runs(
+    before: str | Path,
+    after: str | Path,
+    *,
+    renamed: Mapping[str, str] | None = None,
+    added: Collection[str] = (),
+) -> tuple[int, list[Difference]]:
     """The number of tables compared and every difference between the two runs."""
     old, new = tables(before), tables(after)
     diffs = [Difference(p, "only before") for p in sorted(set(old) - set(new))]
     diffs += [Difference(p, "only after") for p in sorted(set(new) - set(old))]
     for rel in sorted(set(old) & set(new)):
-        why = compare_table(old[rel], new[rel])
+        why = compare_table(old[rel], new[rel], renamed=renamed, added=added)
         if why is not None:
             diffs.append(Difference(rel, why))
     return len(set(old) | set(new)), diffs
@@ -87,8 +115,26 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("before", help="working directory of the first run")
     parser.add_argument("after", help="working directory of the second run")
+    parser.add_argument(
+        "--renamed",
+        action="append",
+        default=[],
+        metavar="OLD=NEW",
+        help="a column the after run calls NEW (repeatable)",
+    )
+    parser.add_argument(
+        "--added",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a column only the after run has, not compared (repeatable)",
+    )
     args = parser.parse_args(argv)
-    n, diffs = compare_runs(args.before, args.after)
+    bad = [r for r in args.renamed if r.count("=") != 1 or "" in r.split("=")]
+    if bad:
+        parser.error(f"--renamed takes OLD=NEW, got {bad}")
+    renamed = dict(r.split("=") for r in args.renamed)
+    n, diffs = compare_runs(args.before, args.after, renamed=renamed, added=args.added)
     for d in diffs:
         print(f"DIFFERS {d.path}: {d.why}")
     print(f"{n} tables, {n - len(diffs)} identical, {len(diffs)} differ")
