@@ -22,12 +22,12 @@ S3_AMPUTEES = (
     [s for s in subjects(S3["protocol"]) if s not in S3_SUBJECTS] if S3_ON else []
 )
 S3_INPUTS = list(S3["inputs"])
-S3_GENERIC = list(names3.GENERIC_MODELS)
+S3_GENERIC = list(names3.GENERIC_KINDS)
 S3_TRAIN_SESSION = config["preprocess"]["train_session"][S3["protocol"]]
 S3_SESSIONS = [S3_TRAIN_SESSION] + ([S3["test_session"]] if S3["test_session"] else [])
 S3_GENERIC_MODELS = [
-    f"results/study3/models/{names3.model_file(m, i)}.pt"
-    for m in S3_GENERIC
+    f"results/study3/models/{names3.model_file(k, i)}.pt"
+    for k in S3_GENERIC
     for i in S3_INPUTS
 ]
 S3_TABLES = list(names3.TABLES)
@@ -107,20 +107,20 @@ rule generic_data_study3:
 
 rule train_generic_study3:
     input:
-        data="results/study3/generic/{model}_data.parquet",
+        data="results/study3/generic/{kind}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
         code=script_code("train_generic_study3.py"),
     output:
-        models=expand("results/study3/models/{{model}}_{inputs}.pt", inputs=S3_INPUTS),
-        training="results/study3/models/{model}.training.parquet",
-        history="results/study3/models/{model}.history.parquet",
+        models=expand("results/study3/models/{{kind}}_{inputs}.pt", inputs=S3_INPUTS),
+        training="results/study3/models/{kind}.training.parquet",
+        history="results/study3/models/{kind}.history.parquet",
     log:
-        "results/logs/study3/train_generic_study3/{model}.log",
+        "results/logs/study3/train_generic_study3/{kind}.log",
     benchmark:
-        "results/benchmarks/study3/train_generic_study3/{model}.tsv"
+        "results/benchmarks/study3/train_generic_study3/{kind}.tsv"
     wildcard_constraints:
-        model="g|gavg",
+        kind="g|gavg",
     # long jobs: started as soon as they can be, so that none is left for the end
     priority: 20
     conda:
@@ -260,23 +260,23 @@ rule live_generic_data_study3:
 
 rule train_live_generic_study3:
     input:
-        data="results/study3/live/generic/{model}_data.parquet",
-        targets="results/study3/generic/{model}_data.parquet",
+        data="results/study3/live/generic/{kind}_data.parquet",
+        targets="results/study3/generic/{kind}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
         code=script_code("train_live_generic_study3.py"),
     output:
         models=expand(
-            "results/study3/live/models/{{model}}_{inputs}.pt", inputs=S3_INPUTS
+            "results/study3/live/models/{{kind}}_{inputs}.pt", inputs=S3_INPUTS
         ),
-        training="results/study3/live/models/{model}.training.parquet",
-        history="results/study3/live/models/{model}.history.parquet",
+        training="results/study3/live/models/{kind}.training.parquet",
+        history="results/study3/live/models/{kind}.history.parquet",
     log:
-        "results/logs/study3/train_live_generic_study3/{model}.log",
+        "results/logs/study3/train_live_generic_study3/{kind}.log",
     benchmark:
-        "results/benchmarks/study3/train_live_generic_study3/{model}.tsv"
+        "results/benchmarks/study3/train_live_generic_study3/{kind}.tsv"
     wildcard_constraints:
-        model="g|gavg",
+        kind="g|gavg",
     # long jobs: started as soon as they can be, so that none is left for the end
     priority: 20
     conda:
@@ -295,24 +295,24 @@ rule train_live_generic_study3:
 rule train_member_study3:
     input:
         data=lambda w: (
-            f"results/study3/live/generic/{w.model}_data.parquet"
+            f"results/study3/live/generic/{w.kind}_data.parquet"
             if w.filter == "causal"
-            else f"results/study3/generic/{w.model}_data.parquet"
+            else f"results/study3/generic/{w.kind}_data.parquet"
         ),
-        targets="results/study3/generic/{model}_data.parquet",
+        targets="results/study3/generic/{kind}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
         code=script_code("train_member_study3.py"),
     output:
-        model="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.pt",
-        training="results/study3/live/ensemble/{filter}/{model}_{inputs}_m{member}.training.parquet",
+        model="results/study3/live/ensemble/{filter}/{kind}_{inputs}_m{member}.pt",
+        training="results/study3/live/ensemble/{filter}/{kind}_{inputs}_m{member}.training.parquet",
     log:
-        "results/logs/study3/train_member_study3/{filter}/{model}_{inputs}_m{member}.log",
+        "results/logs/study3/train_member_study3/{filter}/{kind}_{inputs}_m{member}.log",
     benchmark:
-        "results/benchmarks/study3/train_member_study3/{filter}/{model}_{inputs}_m{member}.tsv"
+        "results/benchmarks/study3/train_member_study3/{filter}/{kind}_{inputs}_m{member}.tsv"
     wildcard_constraints:
         filter="zero_phase|causal",
-        model="g|gavg",
+        kind="g|gavg",
         inputs="|".join(S3_INPUTS),
         member="[0-9]+",
     # long jobs: started as soon as they can be, so that none is left for the end
@@ -422,7 +422,7 @@ rule summarise_study3:
         metrics="results/study3/evaluation/metrics.parquet",
         touch="results/study3/evaluation/touch.parquet",
         training=[f"results/study3/pmodels/{s}/training.parquet" for s in S3_SUBJECTS]
-        + [f"results/study3/models/{m}.training.parquet" for m in S3_GENERIC],
+        + [f"results/study3/models/{k}.training.parquet" for k in S3_GENERIC],
         amputee_touch=[f"results/study3/amputee/{s}/touch.parquet" for s in S3_AMPUTEES],
         similarity=[
             f"results/study3/amputee/{s}/similarity.parquet" for s in S3_AMPUTEES

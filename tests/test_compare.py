@@ -50,24 +50,30 @@ def test_a_changed_value_a_dtype_and_a_missing_table_are_named(tmp_path, capsys)
 def test_a_renamed_and_an_added_column_compare_as_declared(tmp_path, capsys):
     """Study 3's vocabulary change: ``model`` (the kind) became ``kind``, and ``model`` now
     holds a new name; declared, the tables compare equal, and a changed value still counts.
-    A table that had both already (study 2) is compared as it is."""
+    A table that had both already (study 2), or whose model was a name already and gained a
+    kind (the live exports), is compared as it is."""
     before = _table(model=["p", "g"])
     after = before.rename(columns={"model": "kind"}).assign(model=["p_3dof_S01", "g_3dof"])
     study2 = _table(model=["HumanAvg_S01", "DRL"], kind=["HumanAvg", "DRL"])
-    a = _run(tmp_path / "a", {"s/x.parquet": before, "s/y.parquet": before, "t.parquet": study2})
+    exports = _table(model=["g_3dof", "g_6dof"])  # model was a name already; kind is new
+    a = _run(
+        tmp_path / "a",
+        {"s/x.parquet": before, "s/y.parquet": before, "t.parquet": study2, "u.parquet": exports},
+    )
     b = _run(
         tmp_path / "b",
         {
             "s/x.parquet": after,
             "s/y.parquet": after.assign(kind=["p", "gavg"]),
             "t.parquet": study2,
+            "u.parquet": exports.assign(kind=["g", "g"]),
         },
     )
-    assert len(compare_runs(a, b)[1]) == 2
-    n, diffs = compare_runs(a, b, renamed={"model": "kind"}, added=["model"])
+    assert len(compare_runs(a, b)[1]) == 3
+    n, diffs = compare_runs(a, b, renamed={"model": "kind"}, added=["model", "kind"])
     assert [(d.path, d.why) for d in diffs] == [
         ("results/s/y.parquet", "column kind, row 1: 'g' before, 'gavg' after")
     ]
-    argv = [str(a), str(b), "--renamed", "model=kind", "--added", "model"]
+    argv = [str(a), str(b), "--renamed", "model=kind", "--added", "model", "--added", "kind"]
     assert main(argv) == 1
-    assert "3 tables, 2 identical, 1 differ" in capsys.readouterr().out
+    assert "4 tables, 3 identical, 1 differ" in capsys.readouterr().out

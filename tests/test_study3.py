@@ -18,8 +18,14 @@ from synergy_elbow.studies.study3.data import (
     space_tables,
     split_train_test,
 )
-from synergy_elbow.studies.study3.evaluate import export_checked
+from synergy_elbow.studies.study3.evaluate import (
+    EvalSubject,
+    amputee_validation,
+    evaluate_all,
+    export_checked,
+)
 from synergy_elbow.studies.study3.live import live_rules
+from synergy_elbow.studies.study3.names import GENERIC, TABLE_SCHEMAS, kind_of, model_name
 from synergy_elbow.studies.study3.reach import (
     arm_of,
     closest_approach,
@@ -27,8 +33,9 @@ from synergy_elbow.studies.study3.reach import (
     path_similarity,
     touches,
 )
-from synergy_elbow.studies.study3.stats import table_4_1
-from synergy_elbow.studies.study3.train import fit_space_model, predict_elbow
+from synergy_elbow.studies.study3.stats import summary_markdown, summary_tables, table_4_1
+from synergy_elbow.studies.study3.train import fit_space_model, predict_elbow, train_input_sets
+from synergy_elbow.tables import labelled, validate
 from synergy_elbow.train import TrainConfig
 
 DOFS = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
@@ -131,7 +138,7 @@ def trained(tmp_path_factory):
         window=10,
         stride=2,
         label="test",
-        meta={"model": "p", "inputs": "3dof", "model_subject": "S01"},
+        meta={"model": "p_3dof_S01", "kind": "p", "inputs": "3dof", "model_subject": "S01"},
     )
     return {"fitted": fitted, "test": test, "dir": tmp_path_factory.mktemp("s3")}
 
@@ -155,6 +162,100 @@ def test_the_export_reproduces_the_offline_prediction(trained):
     save_model(tmp / "m.pt", fitted.result.model, fitted.spec, fitted.extra)
     row = export_checked(str(tmp / "m.pt"), str(tmp / "m.ts"), trained["test"], name="m")
     assert row["n_frames"] == 120 and row["max_abs_diff_deg"] < 1e-4
+
+
+@pytest.fixture(scope="module")
+def evaluated(tmp_path_factory) -> dict[str, pd.DataFrame]:
+    """S01's P-Models and the G-Models (two epochs, both input sets) through the offline
+    evaluation on S01 and the amputee validation on A01 (S01's movements without the elbow;
+    S01 and a copy of it as the healthy subjects)."""
+    tmp = tmp_path_factory.mktemp("s3_tables")
+    config = validate_config(
+        {"study3": {"network": NETWORK, "training": {"epochs": 2, "min_epochs": 0}}}
+    )
+    cfg = slices.TrainStudy3Slice.model_validate(slices.TrainStudy3Slice.of(config))
+    train, test = split_train_test(
+        _movements(reps=2), train_session="s1", test_session=None, test_repetitions=1
+    )
+    space = fit_space(averages_with_time(train, n_samples=60), dofs=DOFS, variance_threshold=0.99)
+    tables, files = {}, {}
+    for kind, whose in (("p", "S01"), ("g", GENERIC)):
+        files[kind] = {i: str(tmp / f"{kind}_{i}.pt") for i in cfg.inputs}
+        fitted = train_input_sets(
+            train, space, cfg=cfg, kind=kind, model_subject=whose, seed=0, model_path=files[kind]
+        )
+        for key, table in fitted.items():
+            tables[key] = pd.concat([tables.get(key), table], ignore_index=True)
+    arm = ArmSegments(0.3, 0.25, 0.2)
+    targets = {t: np.array([0.4, -0.2, 0.1 * t]) for t in range(1, 9)}
+    subject = EvalSubject("S01", test, arm, targets)
+    models = {"S01": list(files["p"].values()), "*": list(files["g"].values())}
+    tables |= evaluate_all(models, [subject], radius_m=0.05)
+    amputee = EvalSubject("A01", test.drop(columns=["el_x", "el_y"]), arm, targets)
+    healthy = [subject, EvalSubject("S02", test, arm, targets)]  # the reference: leave one out
+    found = amputee_validation(list(files["g"].values()), amputee, healthy, radius_m=0.05)
+    return tables | {"amputee_touch": found["touch"], "similarity": found["similarity"]}
+
+
+S3_TIDY = {
+    "training": "study3_training",
+    "history": "study3_history",
+    "metrics": "study3_metrics",
+    "predictions": "study3_predictions",
+    "fingertip": "study3_fingertip",
+    "touch": "study3_touch",
+    "amputee_touch": "study3_touch",
+    "similarity": "study3_similarity",
+}
+
+
+@pytest.mark.parametrize("key", S3_TIDY)
+def test_a_model_is_named_by_its_kind_inputs_and_subject(evaluated, key):
+    table = validate(evaluated[key], S3_TIDY[key])
+    trained = table[table["kind"] != "measured"]  # the reference rows: measured angles
+    keys = trained.assign(model_subject=trained.get("model_subject", GENERIC))
+    keys = keys[["kind", "inputs", "model_subject"]]
+    assert trained["model"].tolist() == [model_name(*k) for k in keys.itertuples(index=False)]
+    assert trained["model"].nunique() == len(keys.drop_duplicates())
+    assert [kind_of(m) for m in trained["model"]] == trained["kind"].tolist()
+    pmodels = set() if key in ("amputee_touch", "similarity") else {"p_3dof_S01", "p_6dof_S01"}
+    assert set(trained["model"]) == {"g_3dof", "g_6dof"} | pmodels
+
+
+def test_the_summary_tables_group_by_kind(evaluated):
+    touch = pd.concat([evaluated["touch"], evaluated["amputee_touch"]], ignore_index=True)
+    empty = pd.DataFrame()
+    tables = summary_tables(
+        evaluated["metrics"],
+        evaluated["training"],
+        touch,
+        evaluated["similarity"],
+        empty,
+        empty,
+        empty,
+        amputees=["A01"],
+    )
+    for key, table in labelled(tables).items():
+        if key != "live_cases":  # written by live_study3
+            validate(table, TABLE_SCHEMAS[key])
+    assert tables["training"][["kind", "label", "inputs"]].values.tolist() == [
+        ["p", "P-Model", "3dof"],
+        ["p", "P-Model", "6dof"],
+        ["g", "G-Model", "3dof"],
+        ["g", "G-Model", "6dof"],
+    ]
+    assert tables["touch"].columns[:4].tolist() == ["subject", "model", "kind", "inputs"]
+    assert tables["touch"]["model"].tolist() == [
+        "g_3dof",
+        "g_6dof",
+        "g_3dof",
+        "g_6dof",
+        "measured",
+        "p_3dof_S01",
+        "p_6dof_S01",
+    ]
+    summary = summary_markdown(tables, synthetic=True, radius_m=0.05, amputees=["A01"])
+    assert "able-bodied (S01), P-Model 3dof" in summary and "amputee A01, G-Model 6dof" in summary
 
 
 def test_fingertip_forward_kinematics():
@@ -199,7 +300,8 @@ def test_table_4_1_improvement():
     metrics = pd.DataFrame(
         [
             {
-                "model": "p",
+                "model": model_name("p", i, s),
+                "kind": "p",
                 "inputs": i,
                 "model_subject": s,
                 "test_subject": s,

@@ -248,13 +248,16 @@ def test_a_study_has_no_jobs_without_its_protocol(tmp_path, study, protocol):
 def test_tables_and_summary_are_sane(ran):
     study = ran / "results/study3"
     metrics = pd.read_parquet(study / "evaluation/metrics.parquet")
-    assert set(metrics["model"]) == {"p", "g", "gavg"}
+    assert set(metrics["kind"]) == {"p", "g", "gavg"}
+    pmodels = {f"p_{i}_{s}" for i in ("3dof", "6dof") for s in ("S01", "S02")}
+    generic = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"}
+    assert set(metrics["model"]) == pmodels | generic
     assert set(metrics["test_subject"]) == {"S01", "S02"}
     rmse = metrics[metrics["metric"] == "rmse_deg"]["value"]
     assert np.isfinite(rmse).all() and (rmse > 0).all() and (rmse < 90).all()
     table = pd.read_csv(study / "tables/table_4_1.csv")
     assert table["subject"].tolist() == ["S01", "S02", "mean"]
-    training = pd.read_csv(study / "tables/training.csv").set_index(["model", "inputs"])
+    training = pd.read_csv(study / "tables/training.csv").set_index(["kind", "inputs"])
     assert training.loc[("gavg", "6dof"), "n_windows"] < training.loc[("g", "6dof"), "n_windows"]
     touch = pd.read_csv(study / "tables/touch.csv")
     measured = touch[touch["model"] == "measured"]
@@ -267,13 +270,7 @@ def test_tables_and_summary_are_sane(ran):
     assert sorted(set(cases["case"])) == ["a", "b", "c"] and len(cases) == 3 * 4
     assert np.isfinite(cases["rmse_deg"]).all() and (cases["rmse_deg"] > 0).all()
     live_touch = pd.read_parquet(study / "live/amputee/A01/touch.parquet")
-    assert set(live_touch["model"]) == {
-        "g_3dof",
-        "g_6dof",
-        "gavg_3dof",
-        "gavg_6dof",
-        "g_6dof_ensemble",
-    }
+    assert set(live_touch["model"]) == generic | {"g_6dof_ensemble"}  # the export names
     ensemble = pd.read_parquet(study / "live/ensemble.parquet")
     assert (
         int(ensemble["members"].iloc[0]) == 3

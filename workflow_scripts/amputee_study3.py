@@ -28,14 +28,13 @@ def main(smk) -> None:
         subject=subject,
         radius_m=cfg.radius_m,
     )
-    touch = result["touch"]
-    touched = touch[touch["subject"] == subject].groupby(["model", "inputs"])["touched"]
+    touched = result["touch"].groupby("model")["touched"].sum()
     log_run(
         stage="study3",
         rule="amputee_study3",
         wildcards={"subject": subject},
         params=cfg,
-        metrics={f"touched.{m}_{i}": float(v) for (m, i), v in touched.sum().items()},
+        metrics={f"touched.{m}": float(v) for m, v in touched.items()},
         artifacts=[smk.output.figure],
     )
 

@@ -38,12 +38,12 @@ def main(smk) -> None:
     plot_accuracy(tables["metrics"], smk.output.accuracy, predictions=tables["predictions"])
     plot_fingertip(tables["paths"], smk.output.fingertip_figure, subject=trace)
     rmse = mean_rmse_rows(tables["metrics"])
-    means = rmse.groupby(["model", "inputs"])["value"].mean()
+    means = rmse.groupby(["kind", "inputs"])["value"].mean()
     log_run(
         stage="study3",
         rule="evaluate_study3",
         params=cfg,
-        metrics={f"rmse_deg.{m}_{i}": float(v) for (m, i), v in means.items()},
+        metrics={f"rmse_deg.{k}_{i}": float(v) for (k, i), v in means.items()},
         artifacts=[smk.output.boxes, smk.output.accuracy, smk.output.fingertip_figure],
     )
 

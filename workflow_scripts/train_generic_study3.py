@@ -12,7 +12,7 @@ from synergy_elbow.tracking import log_run, run_script
 def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg = TrainStudy3Slice.model_validate(smk.params.cfg)
-    model = smk.wildcards.model
+    kind = smk.wildcards.kind
     data = read_table(smk.input.data, "movements")
     space = space_from_tables(
         read_table(smk.input.weights, "synergy_weights"), read_table(smk.input.scaling, "scaling")
@@ -22,7 +22,7 @@ def main(smk) -> None:
         data,
         space,
         cfg=cfg,
-        model=model,
+        kind=kind,
         model_subject=GENERIC,
         seed=smk.params.seed,
         model_path=paths,
@@ -33,7 +33,7 @@ def main(smk) -> None:
     log_run(
         stage="study3",
         rule="train_generic_study3",
-        wildcards={"model": model},
+        wildcards={"kind": kind},
         params=cfg,
         metrics={"train_s_total": float(tables["training"]["train_s"].sum())},
         children=training_children(tables["training"], paths, cfg),

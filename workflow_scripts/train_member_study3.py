@@ -20,7 +20,7 @@ def main(smk) -> None:
         read_table(smk.input.targets, "movements"),
         space,
         cfg=cfg,
-        model=w.model,
+        kind=w.kind,
         model_subject=GENERIC,
         seed=smk.params.seed,
         model_path={w.inputs: smk.output.model},

@@ -20,7 +20,7 @@ def main(smk) -> None:
         train,
         space,
         cfg=cfg,
-        model="p",
+        kind="p",
         model_subject=subject,
         seed=smk.params.seed,
         model_path=paths,

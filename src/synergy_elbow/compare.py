@@ -9,10 +9,10 @@ one line per differing file and exits 1 if any differs, so a refactor can show t
 changed no number (issue 12).
 
 A refactor that renames a column says so: ``--renamed OLD=NEW`` compares the before run's
-``OLD`` with the after run's ``NEW`` (in a table that has no ``NEW`` before), ``--added NAME``
-leaves a column that only the after run has out (each table's rows and every other column
-must still be identical; where either option touches a table, the columns' order is not
-compared).
+``OLD`` with the after run's ``NEW`` (in a table that had no ``NEW`` before and has one after;
+a table that kept ``OLD`` as it was passes too), ``--added NAME`` leaves a column that only the
+after run has out. Each table's rows and every other column must still be identical; where
+either option touches a table, the columns' order is not compared.
 """
 
 from __future__ import annotations
@@ -59,18 +59,29 @@ def compare_table(
     renamed: Mapping[str, str] | None = None,
     added: Collection[str] = (),
 ) -> str | None:
-    """Why two tables differ, or None when they are identical (wall time aside; a column
-    ``renamed`` old -> new, one ``added`` by the after run)."""
-    a, b = _comparable(before), _comparable(after)
-    # a table that has the new name already (study 2's kind) keeps its columns as they are
-    rename = {o: n for o, n in (renamed or {}).items() if o in a.columns and n not in a.columns}
-    a = a.rename(columns=rename)
-    dropped = [c for c in added if c in b.columns and c not in a.columns]
-    touched = bool(rename or dropped)
-    b = b.drop(columns=dropped)
+    """Why two tables differ, or None when they are identical (wall time aside), read
+    either with the columns ``renamed`` old -> new (where the after table has the new name
+    and the before table has not) or as they are, a column ``added`` by the after run left
+    out in both readings."""
+    a0, b0 = _comparable(before), _comparable(after)
+    rename = {
+        o: n
+        for o, n in (renamed or {}).items()
+        if o in a0.columns and n not in a0.columns and n in b0.columns
+    }
+    reasons = []
+    for a in [a0.rename(columns=rename)] * bool(rename) + [a0]:
+        extra = [c for c in added if c in b0.columns and c not in a.columns]
+        reasons.append(_compare_columns(a, b0.drop(columns=extra), ordered=not (rename or extra)))
+        if reasons[-1] is None:
+            return None
+    return reasons[0]
+
+
+def _compare_columns(a: pd.DataFrame, b: pd.DataFrame, *, ordered: bool) -> str | None:
     if set(a.columns) != set(b.columns):
         return f"columns {sorted(set(a.columns) ^ set(b.columns))} in one run only"
-    if touched:
+    if not ordered:
         return compare_values(a, b[list(a.columns)])
     if list(a.columns) != list(b.columns):
         same = compare_values(a, b[list(a.columns)])

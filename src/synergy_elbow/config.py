@@ -599,8 +599,8 @@ class Study3Config(_Strict):
         if self.components is not None and self.components > len(self.synergy_dofs):
             raise ValueError("components exceeds the number of synergy_dofs")
         for name in self.export:
-            model, _, inputs = name.partition("_")
-            if model not in ("g", "gavg") or inputs not in self.inputs:
+            kind, _, inputs = name.partition("_")
+            if kind not in ("g", "gavg") or inputs not in self.inputs:
                 raise ValueError(f"export: {name!r} is not <g|gavg>_<one of {list(self.inputs)}>")
         ensemble = self.live.ensemble.model
         if ensemble not in self.export:

@@ -51,7 +51,8 @@ class Schema:
 
 
 _KEYS = {"protocol": "str", "subject": "str"}
-_S3_KEYS = {"model": "str", "inputs": "str", "model_subject": "str"}
+# a study-3 model: its unique name, kind (family), input set and whose data it is personal to
+_S3_KEYS = {"model": "str", "kind": "str", "inputs": "str", "model_subject": "str"}
 _TABLE = {"table": "str"}
 
 SCHEMAS: dict[str, Schema] = {
@@ -312,7 +313,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_training",
-            1,
+            2,
             {
                 **_S3_KEYS,
                 "n_movements": "int",
@@ -326,19 +327,19 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_history",
-            1,
+            2,
             {**_S3_KEYS, "epoch": "int", "train_loss": "float", "val_loss": "float"},
             description="training and validation loss per epoch of every study-3 model",
         ),
         Schema(
             "study3_metrics",
-            1,
+            2,
             {**_S3_KEYS, "test_subject": "str", "dof": "str", "metric": "str", "value": "float"},
             description="elbow RMSE (deg) and Pearson r of a model on a subject's test set",
         ),
         Schema(
             "study3_predictions",
-            1,
+            2,
             {
                 **_S3_KEYS,
                 "test_subject": "str",
@@ -354,7 +355,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_fingertip",
-            1,
+            2,
             {
                 **_S3_KEYS,
                 "test_subject": "str",
@@ -368,7 +369,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_touch",
-            1,
+            2,
             {
                 **_S3_KEYS,
                 "subject": "str",
@@ -382,9 +383,10 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_similarity",
-            1,
+            2,
             {
                 "model": "str",
+                "kind": "str",
                 "inputs": "str",
                 "subject": "str",
                 "movement": "int",
@@ -604,18 +606,19 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_training_table",
-            1,
-            {"model": "str", "label": "str", "inputs": "str", "rmse_deg": "float", "r": "float"}
+            2,
+            {"kind": "str", "label": "str", "inputs": "str", "rmse_deg": "float", "r": "float"}
             | _TABLE,
             extra_ok=True,  # sizes and cost: n_movements, n_windows, epochs, train_s, ...
             description="training data, cost and accuracy per model kind and input set",
         ),
         Schema(
             "study3_touch_table",
-            1,
+            2,
             {
                 "subject": "str",
                 "model": "str",
+                "kind": "str",
                 "inputs": "str",
                 "movements": "int",
                 "touched": "int",
@@ -627,8 +630,8 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study3_similarity_table",
-            1,
-            {"subject": "str", "model": "str", "inputs": "str"} | _TABLE,
+            2,
+            {"subject": "str", "model": "str", "kind": "str", "inputs": "str"} | _TABLE,
             extra_ok=True,  # r_<axis> per fingertip axis
             description="fingertip path similarity to the healthy average",
         ),

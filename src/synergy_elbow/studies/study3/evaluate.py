@@ -26,6 +26,8 @@ from synergy_elbow.train import load_model
 """Samples of a time-normalised fingertip path (averages and similarity)."""
 
 PATH_SAMPLES = 100
+# the keys of the reference rows: the measured angles, no model
+MEASURED = {"model": "measured", "kind": "measured", "inputs": "-"}
 
 
 @dataclass(frozen=True)
@@ -46,10 +48,10 @@ def eval_subject(
 
 
 def model_keys(path: str | Path) -> tuple[object, dict, dict[str, str]]:
-    """A study-3 model file: the network, its extra and its keys (model, inputs,
+    """A study-3 model file: the network, its extra and its keys (model, kind, inputs,
     model_subject)."""
     model, _, extra = load_model(path)
-    keys = {k: str(extra[k]) for k in ("model", "inputs", "model_subject")}
+    keys = {k: str(extra[k]) for k in ("model", "kind", "inputs", "model_subject")}
     return model, extra, keys
 
 
@@ -119,7 +121,7 @@ def evaluate(
 
 def measured_touches(subject: EvalSubject, *, radius_m: float) -> pd.DataFrame:
     """Touches of the measured movements (the reference: the subject did touch)."""
-    keys = {"model": "measured", "inputs": "-", "model_subject": "-", "subject": subject.name}
+    keys = {**MEASURED, "model_subject": "-", "subject": subject.name}
     return touches(measured_paths(subject), subject.targets, radius_m=radius_m).assign(**keys)
 
 
@@ -158,11 +160,8 @@ def healthy_similarity(subjects: Sequence[EvalSubject]) -> pd.DataFrame:
         others = [o for o in subjects if o.name != s.name]
         if others:
             reference = healthy_average(others)
-            keys = {"model": "measured", "inputs": "-", "subject": s.name}
-            rows += similarity_rows(measured_paths(s), reference, **keys)
-    return pd.DataFrame(
-        rows, columns=["model", "inputs", "subject", "movement", "target", "axis", "r"]
-    )
+            rows += similarity_rows(measured_paths(s), reference, **MEASURED, subject=s.name)
+    return pd.DataFrame(rows, columns=[*MEASURED, "subject", "movement", "target", "axis", "r"])
 
 
 def load_subject(
@@ -215,11 +214,16 @@ def amputee_validation(
     for path in model_paths:
         model, extra, keys = model_keys(path)
         tips = amputee_paths(model, extra, amputee)
-        paths[f"{keys['model']} {keys['inputs']}"] = tips
+        paths[f"{keys['kind']} {keys['inputs']}"] = tips
         found = touches(tips, amputee.targets, radius_m=radius_m)
         touch.append(found.assign(**keys, subject=amputee.name))
         similarity += similarity_rows(
-            tips, average, model=keys["model"], inputs=keys["inputs"], subject=amputee.name
+            tips,
+            average,
+            model=keys["model"],
+            kind=keys["kind"],
+            inputs=keys["inputs"],
+            subject=amputee.name,
         )
     reference = healthy_similarity(healthy)
     return {

@@ -10,13 +10,13 @@ import pandas as pd
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure, target_r_bars
 from synergy_elbow.metrics import mean_rmse_rows, per_target_r
-from synergy_elbow.studies.study3.names import MODEL_LABELS
+from synergy_elbow.studies.study3.names import KIND_LABELS
 
 COLORS = {"3dof": "tab:blue", "6dof": "tab:orange"}
 
 
-def _label(model: str, inputs: str) -> str:
-    return f"{MODEL_LABELS.get(model, model)} {inputs}"
+def _label(kind: str, inputs: str) -> str:
+    return f"{KIND_LABELS.get(kind, kind)} {inputs}"
 
 
 def plot_traces(
@@ -24,10 +24,9 @@ def plot_traces(
 ) -> Path:
     """Measured and P-Model elbow traces (3DOF and 6DOF) of a subject's first test movements,
     and per target the Pearson r of both P-Models on all of that subject's test movements."""
-    every = predictions[(predictions["model"] == "p") & (predictions["test_subject"] == subject)]
-    part = predictions[(predictions["model"] == "p") & (predictions["test_subject"] == subject)]
-    movements = sorted(part["movement"].unique())[:n_movements]
-    part = part[part["movement"].isin(movements)].sort_values(["movement", "sample"])
+    every = predictions[(predictions["kind"] == "p") & (predictions["test_subject"] == subject)]
+    movements = sorted(every["movement"].unique())[:n_movements]
+    part = every[every["movement"].isin(movements)].sort_values(["movement", "sample"])
     fig = new_figure(8.0, 8.0)
     axes = fig.subplots(4, 1)
     for ax, dof in zip(axes[:2], ELBOW, strict=True):
@@ -56,7 +55,7 @@ def plot_traces(
 
 def plot_pmodel_boxes(metrics: pd.DataFrame, path: str | Path) -> Path:
     """Per-subject P-Model RMSE, 3DOF against 6DOF (Fig 4.5), subjects as dots."""
-    rmse = mean_rmse_rows(metrics[metrics["model"] == "p"])
+    rmse = mean_rmse_rows(metrics[metrics["kind"] == "p"])
     inputs = sorted(rmse["inputs"].unique())
     values = [rmse.loc[rmse["inputs"] == i, "value"].to_numpy() for i in inputs]
     fig = new_figure(4.0, 3.6)
@@ -75,8 +74,8 @@ def plot_accuracy(
     """RMSE and Pearson r (mean of el_x, el_y) of every model on every subject, and with
     ``predictions`` each model's r per target over all subjects (Fig 4.6)."""
     table = metrics.copy()
-    table["label"] = [_label(m, i) for m, i in zip(table["model"], table["inputs"], strict=True)]
-    labels = list(dict.fromkeys(table.sort_values(["model", "inputs"])["label"]))
+    table["label"] = [_label(k, i) for k, i in zip(table["kind"], table["inputs"], strict=True)]
+    labels = list(dict.fromkeys(table.sort_values(["kind", "inputs"])["label"]))
     subjects = sorted(table["test_subject"].unique())
     rows = 2 if predictions is None else 3
     fig = new_figure(max(6.0, 1.1 * len(subjects) + 2), 2.6 * rows)
@@ -95,8 +94,8 @@ def plot_accuracy(
     axes[1].set_xticks(x, subjects)
     axes[0].legend(fontsize=7, ncol=3)
     if predictions is not None:
-        r = per_target_r(predictions, actual="actual_{dof}", by=("model", "inputs"))
-        r["label"] = [_label(m, i) for m, i in zip(r["model"], r["inputs"], strict=True)]
+        r = per_target_r(predictions, actual="actual_{dof}", by=("kind", "inputs"))
+        r["label"] = [_label(k, i) for k, i in zip(r["kind"], r["inputs"], strict=True)]
         target_r_bars(axes[2], r, series="label")  # mean over subjects' samples and DOFs
         axes[2].set_ylabel("r per target (mean of DOFs)")
     fig.suptitle("Study 3: every model on every subject's test movements (Fig 4.6)")
@@ -120,8 +119,8 @@ def plot_fingertip(paths: pd.DataFrame, path: str | Path, *, subject: str) -> Pa
         here = here[here["movement"] == movement]
         measured = here[(here["source"] == "measured") & (here["model"] == here["model"].iloc[0])]
         ax.plot(measured["x_m"], measured["y_m"], color="0.4", lw=2.5, label="measured")
-        for model, group in here[here["source"] == "predicted"].groupby("model"):
-            ax.plot(group["x_m"], group["y_m"], lw=1.2, label=MODEL_LABELS.get(model, model))
+        for kind, group in here[here["source"] == "predicted"].groupby("kind"):
+            ax.plot(group["x_m"], group["y_m"], lw=1.2, label=KIND_LABELS.get(kind, kind))
         ax.set_title(f"target {target}", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
     for ax in axes[len(targets) :]:

@@ -34,7 +34,7 @@ from synergy_elbow.studies.study3.evaluate import (
     model_keys,
     similarity_rows,
 )
-from synergy_elbow.studies.study3.names import CASES
+from synergy_elbow.studies.study3.names import CASES, kind_of
 from synergy_elbow.studies.study3.reach import touches
 from synergy_elbow.studies.study3.slices import LivePathSlice, LiveSubjectsSlice
 from synergy_elbow.studies.study3.train import predict_elbow
@@ -244,7 +244,12 @@ def amputee_live(
         found = touches(tips, amputee.subject.targets, radius_m=radius_m)
         touch.append(found.assign(model=name, subject=amputee.subject.name, path="live"))
         similarity += similarity_rows(
-            tips, average, model=name, inputs="live", subject=amputee.subject.name
+            tips,
+            average,
+            model=name,
+            kind=kind_of(name),
+            inputs="live",
+            subject=amputee.subject.name,
         )
     reference = healthy_similarity(healthy).assign(model="measured")
     return {

@@ -1,12 +1,13 @@
 """Study 3's names, for the DAG and the package alike (no numpy, no torch).
 
-``model`` in study 3 is a model kind: ``p`` (a subject's P-Model), ``g`` (the G-Model) or
+A model's ``kind`` is its family: ``p`` (a subject's P-Model), ``g`` (the G-Model) or
 ``gavg`` (the G-Model-AVG); ``inputs`` is an input-set name (``3dof``, ``6dof``) whose
-columns the config's ``study3.inputs`` lists. A model file is ``<model>_<inputs>``.
+columns the config's ``study3.inputs`` lists; ``model`` is a model's unique name in the
+study (``model_name``), as in study 2. A generic model's file is ``<kind>_<inputs>``.
 """
 
-MODEL_LABELS = {"p": "P-Model", "g": "G-Model", "gavg": "G-Model-AVG"}
-GENERIC_MODELS = ("g", "gavg")
+KIND_LABELS = {"p": "P-Model", "g": "G-Model", "gavg": "G-Model-AVG"}
+GENERIC_KINDS = ("g", "gavg")
 # the subject name of the pooled data and its synergy space
 GENERIC = "generic"
 # the synergy-variant name of study 3's spaces in the weights tables
@@ -29,6 +30,18 @@ TABLE_SCHEMAS = {
 TABLES = tuple(TABLE_SCHEMAS)
 
 
-def model_file(model: str, inputs: str) -> str:
+def model_file(kind: str, inputs: str) -> str:
     """The stem of a generic model's file, e.g. ``g_6dof``."""
-    return f"{model}_{inputs}"
+    return f"{kind}_{inputs}"
+
+
+def model_name(kind: str, inputs: str, subject: str) -> str:
+    """A model's unique name in the study: a generic model's file stem (``g_3dof``), a
+    subject's P-Model ``p_<inputs>_<subject>`` (``p_3dof_S01``)."""
+    stem = model_file(kind, inputs)
+    return stem if kind in GENERIC_KINDS else f"{stem}_{subject}"
+
+
+def kind_of(name: str) -> str:
+    """The kind of a model or export name (``p_3dof_S01``: ``p``, ``g_6dof_ensemble``: ``g``)."""
+    return name.partition("_")[0]

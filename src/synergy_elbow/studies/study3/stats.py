@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 
 from synergy_elbow.metrics import mean_rmse_rows
-from synergy_elbow.studies.study3.names import MODEL_LABELS
+from synergy_elbow.studies.study3.names import KIND_LABELS
 from synergy_elbow.tables import to_markdown
 
 # SPEC §8: the source's results (shape, not exact values: the data differ).
@@ -24,7 +24,7 @@ SOURCE = {
 def table_4_1(metrics: pd.DataFrame, *, low: str = "3dof", high: str = "6dof") -> pd.DataFrame:
     """Per subject the P-Model RMSE with both input sets and the % improvement of ``high``
     over ``low``; a last row ``mean`` over subjects."""
-    p = mean_rmse_rows(metrics[metrics["model"] == "p"])
+    p = mean_rmse_rows(metrics[metrics["kind"] == "p"])
     wide = p.pivot_table(index="test_subject", columns="inputs", values="value")
     out = pd.DataFrame(
         {
@@ -44,29 +44,38 @@ def table_4_1(metrics: pd.DataFrame, *, low: str = "3dof", high: str = "6dof") -
 def training_table(training: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
     """Per model kind and input set: data size, epochs, wall time (P-Models: mean over
     subjects) beside the mean RMSE and r over every test subject."""
-    rmse = mean_rmse_rows(metrics).groupby(["model", "inputs"])["value"].mean().rename("rmse_deg")
-    r = metrics[metrics["metric"] == "r"].groupby(["model", "inputs"])["value"].mean()
+    rmse = mean_rmse_rows(metrics).groupby(["kind", "inputs"])["value"].mean().rename("rmse_deg")
+    r = metrics[metrics["metric"] == "r"].groupby(["kind", "inputs"])["value"].mean()
     facts = ["n_movements", "n_windows", "epochs", "train_s", "n_parameters"]
-    cost = training.groupby(["model", "inputs"])[facts].mean()
+    cost = training.groupby(["kind", "inputs"])[facts].mean()
     out = cost.join(rmse).join(r.rename("r")).reset_index()
-    out.insert(1, "label", [MODEL_LABELS[m] for m in out["model"]])
-    order = {k: i for i, k in enumerate(MODEL_LABELS)}
-    return out.sort_values(["model", "inputs"], key=lambda s: s.map(order).fillna(s)).reset_index(
+    out.insert(1, "label", [KIND_LABELS[k] for k in out["kind"]])
+    order = {k: i for i, k in enumerate(KIND_LABELS)}
+    return out.sort_values(["kind", "inputs"], key=lambda s: s.map(order).fillna(s)).reset_index(
         drop=True
     )
 
 
+# the kind and input set before the model name: the rows keep the kinds' order
+_PER_MODEL = ["subject", "kind", "inputs", "model"]
+
+
+def _model_second(grouped: pd.DataFrame) -> pd.DataFrame:
+    """A table indexed by ``_PER_MODEL``, the index as columns subject, model, kind, inputs."""
+    out = grouped.reset_index()
+    out.insert(1, "model", out.pop("model"))
+    return out
+
+
 def touch_table(touch: pd.DataFrame) -> pd.DataFrame:
-    """Per subject, model and input set: targets touched and the mean closest distance."""
-    out = (
-        touch.groupby(["subject", "model", "inputs"])
-        .agg(
+    """Per subject and model: targets touched and the mean closest distance."""
+    out = _model_second(
+        touch.groupby(_PER_MODEL).agg(
             movements=("touched", "size"),
             touched=("touched", "sum"),
             closest_mean_m=("closest_m", "mean"),
             closest_max_m=("closest_m", "max"),
         )
-        .reset_index()
     )
     out["touched"] = out["touched"].astype("int64")
     return out
@@ -75,10 +84,10 @@ def touch_table(touch: pd.DataFrame) -> pd.DataFrame:
 def similarity_table(similarity: pd.DataFrame) -> pd.DataFrame:
     """Mean Pearson r per axis of the fingertip paths against the healthy average."""
     if similarity.empty:
-        return pd.DataFrame(columns=["subject", "model", "inputs", "r_x", "r_y", "r_z"])
-    wide = similarity.pivot_table(index=["subject", "model", "inputs"], columns="axis", values="r")
+        return pd.DataFrame(columns=["subject", "model", "kind", "inputs", "r_x", "r_y", "r_z"])
+    wide = similarity.pivot_table(index=_PER_MODEL, columns="axis", values="r")
     wide.columns = [f"r_{a}" for a in wide.columns]
-    return wide.reset_index()
+    return _model_second(wide)
 
 
 def _fmt(value: float, unit: str = "") -> str:
@@ -99,7 +108,7 @@ def summary_markdown(
     t41 = tables["table_4_1"].set_index("subject")
     mean = t41.loc["mean"]
     per = t41.drop(index="mean")["improvement_pct"]
-    train = tables["training"].set_index(["model", "inputs"])
+    train = tables["training"].set_index(["kind", "inputs"])
     lines = [
         "# Study 3 summary: 3D reaching with head orientation, generic models",
         "",
@@ -137,9 +146,9 @@ def summary_markdown(
         ("able-bodied", touch[~touch["subject"].isin(amputees)]),
         ("amputee", touch[touch["subject"].isin(amputees)]),
     ):
-        for (model, inputs), rows in part.groupby(["model", "inputs"], sort=True):
-            name = MODEL_LABELS.get(model, "measured angles") + (
-                "" if model == "measured" else f" {inputs}"
+        for (kind, inputs), rows in part.groupby(["kind", "inputs"], sort=True):
+            name = KIND_LABELS.get(kind, "measured angles") + (
+                "" if kind == "measured" else f" {inputs}"
             )
             lines.append(
                 f"* {label} ({', '.join(sorted(rows['subject']))}), {name}: target touched in "
@@ -149,7 +158,7 @@ def summary_markdown(
     similarity = tables["similarity"]
     for row in similarity[similarity["subject"].isin(amputees)].itertuples(index=False):
         lines.append(
-            f"* amputee {row.subject}, {MODEL_LABELS.get(row.model, row.model)} {row.inputs}: "
+            f"* amputee {row.subject}, {KIND_LABELS.get(row.kind, row.kind)} {row.inputs}: "
             f"fingertip path vs healthy average r = {row.r_x:.2f} / {row.r_y:.2f} / {row.r_z:.2f} "
             "(x / y / z)"
         )
@@ -182,9 +191,8 @@ def live_amputee_table(
         )
         .reset_index()
     )
-    off = offline_touch.assign(model=offline_touch["model"] + "_" + offline_touch["inputs"])
-    off = off.groupby(["subject", "model"]).agg(touched_offline=("touched", "sum")).reset_index()
-    out = live.merge(off, on=["subject", "model"], how="left")
+    off = offline_touch.groupby(["subject", "model"]).agg(touched_offline=("touched", "sum"))
+    out = live.merge(off.reset_index(), on=["subject", "model"], how="left")
     if not live_similarity.empty:
         sim = live_similarity[live_similarity["inputs"] == "live"]
         wide = sim.pivot_table(index=["subject", "model"], columns="axis", values="r")

@@ -17,6 +17,7 @@ from synergy_elbow.studies.study3.data import (
     ordered_rows,
     space_from_extra,
 )
+from synergy_elbow.studies.study3.names import model_name
 from synergy_elbow.studies.study3.slices import TrainStudy3Slice
 from synergy_elbow.train import (
     TrainConfig,
@@ -143,7 +144,7 @@ def train_input_sets(
     /,
     *,
     cfg: TrainStudy3Slice,
-    model: str,
+    kind: str,
     model_subject: str,
     seed: int,
     model_path: Mapping[str, str],
@@ -162,8 +163,13 @@ def train_input_sets(
     sets = {k: v for k, v in cfg.inputs.items() if k in model_path}
     warm_up(len(next(iter(sets.values()))), network, threads=base.threads)
     for i, (inputs, columns) in enumerate(sets.items(), start=1):
-        keys = {"model": model, "inputs": inputs, "model_subject": model_subject}
-        seed_name = f"{model}_{inputs}_{model_subject}" + (f"_m{member}" if member > 1 else "")
+        keys = {
+            "model": model_name(kind, inputs, model_subject),
+            "kind": kind,
+            "inputs": inputs,
+            "model_subject": model_subject,
+        }
+        seed_name = f"{kind}_{inputs}_{model_subject}" + (f"_m{member}" if member > 1 else "")
         # the same seed for both input filters: the filter is the only difference
         name = seed_name + ("" if input_filter == "zero_phase" else f"_{input_filter}")
         log.info("model %d/%d: %s", i, len(sets), name)
@@ -213,7 +219,7 @@ def training_children(
     shared = {**cfg.network.model_dump(), **cfg.training.model_dump()}
     return [
         ChildRun(
-            f"{r['model']}_{r['inputs']}_{r['model_subject']}",
+            f"{r['kind']}_{r['inputs']}_{r['model_subject']}",
             params={**shared, "inputs": r["inputs"]},
             metrics={k: float(r[k]) for k in facts},
             artifacts=[paths[r["inputs"]]],
