@@ -194,7 +194,12 @@ def evaluated(tmp_path_factory) -> dict[str, pd.DataFrame]:
     amputee = EvalSubject("A01", test.drop(columns=["el_x", "el_y"]), arm, targets)
     healthy = [subject, EvalSubject("S02", test, arm, targets)]  # the reference: leave one out
     found = amputee_validation(list(files["g"].values()), amputee, healthy, radius_m=0.05)
-    return tables | {"amputee_touch": found["touch"], "similarity": found["similarity"]}
+    alone = amputee_validation(list(files["g"].values()), amputee, healthy[:1], radius_m=0.05)
+    return tables | {
+        "amputee_touch": found["touch"],
+        "similarity": found["similarity"],
+        "similarity_one_healthy": alone["similarity"],
+    }
 
 
 S3_TIDY = {
@@ -206,6 +211,8 @@ S3_TIDY = {
     "touch": "study3_touch",
     "amputee_touch": "study3_touch",
     "similarity": "study3_similarity",
+    # one able-bodied subject: no leave-one-out reference rows, the amputee's still typed
+    "similarity_one_healthy": "study3_similarity",
 }
 
 
@@ -218,7 +225,7 @@ def test_a_model_is_named_by_its_kind_inputs_and_subject(evaluated, key):
     assert trained["model"].tolist() == [model_name(*k) for k in keys.itertuples(index=False)]
     assert trained["model"].nunique() == len(keys.drop_duplicates())
     assert [kind_of(m) for m in trained["model"]] == trained["kind"].tolist()
-    pmodels = set() if key in ("amputee_touch", "similarity") else {"p_3dof_S01", "p_6dof_S01"}
+    pmodels = set() if key.startswith(("amputee", "similarity")) else {"p_3dof_S01", "p_6dof_S01"}
     assert set(trained["model"]) == {"g_3dof", "g_6dof"} | pmodels
 
 

@@ -161,7 +161,9 @@ def healthy_similarity(subjects: Sequence[EvalSubject]) -> pd.DataFrame:
         if others:
             reference = healthy_average(others)
             rows += similarity_rows(measured_paths(s), reference, **MEASURED, subject=s.name)
-    return pd.DataFrame(rows, columns=[*MEASURED, "subject", "movement", "target", "axis", "r"])
+    out = pd.DataFrame(rows, columns=[*MEASURED, "subject", "movement", "target", "axis", "r"])
+    # none (one subject): typed as the rows would be, so the amputee's rows keep their types
+    return out if rows else out.astype({"movement": "int64", "target": "int64", "r": "float64"})
 
 
 def load_subject(
