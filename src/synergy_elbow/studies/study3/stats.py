@@ -51,9 +51,9 @@ def training_table(training: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFram
     out = cost.join(rmse).join(r.rename("r")).reset_index()
     out.insert(1, "label", [KIND_LABELS[k] for k in out["kind"]])
     order = {k: i for i, k in enumerate(KIND_LABELS)}
-    return out.sort_values(["kind", "inputs"], key=lambda s: s.map(order).fillna(s)).reset_index(
-        drop=True
-    )
+    return out.sort_values(
+        ["kind", "inputs"], key=lambda s: s.map(order) if s.name == "kind" else s
+    ).reset_index(drop=True)
 
 
 # the kind and input set before the model name: the rows keep the kinds' order
