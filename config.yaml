@@ -367,9 +367,9 @@ study2:
     # torch threads per job (one job per core)
     threads: 1
     # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
-    precision: "fp32"
+    precision: "auto"
     # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, 3-5x faster a step); false = the per-tensor loop (docs/training.md)
-    fused_adam: false
+    fused_adam: true
   # Human-Avg training data: mean = the across-subject average movement per target of the other subjects; subjects = each other subject's own averages
   human_avg: "mean"
   # scarce data, augmentation (SPEC §7)

@@ -259,7 +259,7 @@ CONTEXT = {"synthetic": True, "subjects": ["S01", "S02"], "trace_subject": "S02"
 
 def test_slices_hold_the_config_values():
     """Each rule's slice holds the validated config's own values (typed as there): the
-    study-2 trainer in fp32 with the per-tensor Adam, ints as ints."""
+    study-2 trainer with the default arithmetic (auto precision, fused Adam), ints as ints."""
     s2 = Study2Config.model_validate(CONFIG["study2"])
     sac = TrainSacSlice.model_validate(TrainSacSlice.of(CONFIG))
     assert (sac.total_steps, sac.reward, sac.sac) == (s2.drl.total_steps, s2.drl.reward, s2.drl.sac)
@@ -273,7 +273,7 @@ def test_slices_hold_the_config_values():
         s2.scenario_b,
     )
     assert (train.inputs, train.window, train.human_avg) == (s2.inputs, s2.window, s2.human_avg)
-    assert train.training.precision == "fp32" and not train.training.fused_adam
+    assert train.training.precision == "auto" and train.training.fused_adam
     assert train.train_session == CONFIG["preprocess"]["train_session"]["P2"]
     assert type(TrainStudy2Slice.of(CONFIG)["window"]) is int
     stats = StatisticsStudy2Slice.model_validate(StatisticsStudy2Slice.of(CONFIG, **CONTEXT))

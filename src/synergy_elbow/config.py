@@ -368,18 +368,15 @@ class Study2Config(_Strict):
     window: int = Field(10, ge=1, description="previous time steps per prediction")
     network: CnnLstmConfig = Field(default_factory=CnnLstmConfig, description="CNN-LSTM (SPEC §7)")
     training: TrainingConfig = Field(
-        # fp32: under bf16 the Scenario A DRL-Model's mean RMSE moved by -13 % (11.77 ->
-        # 10.23 deg, the default run of 2026-12-18), beyond the +-5 % bound of issue 15; the
-        # DRL-Model is sensitive to any perturbation of its training, so its arithmetic stays
-        # as measured before (fp32, the per-tensor Adam loop)
+        # the trainer's default arithmetic (auto: bf16 on AMX, with the fused Adam): 3-4x less
+        # CPU a model; the DRL-Model's RMSE moves with it by less than it moves with the
+        # training seed (bench/bench_study2_spread.py, docs/study2.md)
         default_factory=lambda: TrainingConfig(
             epochs=150,
             batch_size=256,
             learning_rate=1e-3,
             patience=15,
             min_epochs=20,
-            precision="fp32",
-            fused_adam=False,
         ),
         description="trainer (docs/study2.md)",
     )
