@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 from synergy_elbow.cohort.params import CohortConfig
 
@@ -22,6 +22,29 @@ class ConfigError(ValueError):
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def part_of(
+    name: str,
+    source: type[BaseModel],
+    *,
+    keep: tuple[str, ...] | None = None,
+    drop: tuple[str, ...] = (),
+    base: type[BaseModel] | None = None,
+    doc: str = "",
+    module: str | None = None,
+) -> type[BaseModel]:
+    """A model with some of ``source``'s fields, their definitions (types, bounds,
+    descriptions) copied rather than written twice: ``keep`` (in ``source``'s order) or all
+    but ``drop``. Strict and frozen, or built on ``base``."""
+    fields = {
+        k: (f.annotation, f)
+        for k, f in source.model_fields.items()
+        if (keep is None or k in keep) and k not in drop
+    }
+    return create_model(
+        name, __base__=base or _Strict, __doc__=doc, __module__=module or __name__, **fields
+    )
 
 
 class RuleSlice(_Strict):

@@ -3,10 +3,10 @@ rule's ``cfg`` param, typed (:class:`~synergy_elbow.config.RuleSlice`)."""
 
 from typing import Any
 
-from pydantic import Field, create_model
+from pydantic import Field
 
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.config import AngleName, FilterConfig, RuleSlice, SegmentConfig
+from synergy_elbow.config import AngleName, FilterConfig, RuleSlice, SegmentConfig, part_of
 
 COHORT_COUNTS = ("subjects", "amputees")
 
@@ -26,16 +26,15 @@ class _CohortRecording(RuleSlice):
         return CohortConfig(**self.model_dump())
 
 
-GenerateRecordingSlice = create_model(
+GenerateRecordingSlice = part_of(
     "GenerateRecordingSlice",
-    __base__=_CohortRecording,
-    __module__=__name__,
-    __doc__="What one synthetic recording reads (rule ``generate_recording``): the "
-    "cohort's parameters, its own fields, but not how many subjects it has (those only "
-    "decide which recordings exist), so a new subject leaves the others' alone.",
-    **{
-        k: (f.annotation, f) for k, f in CohortConfig.model_fields.items() if k not in COHORT_COUNTS
-    },
+    CohortConfig,
+    drop=COHORT_COUNTS,
+    base=_CohortRecording,
+    module=__name__,
+    doc="What one synthetic recording reads (rule ``generate_recording``): the cohort's "
+    "parameters, its own fields, but not how many subjects it has (those only decide which "
+    "recordings exist), so a new subject leaves the others' alone.",
 )
 
 

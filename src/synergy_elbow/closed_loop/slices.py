@@ -8,24 +8,21 @@ keywords: ``synthetic``, ``exports`` (every export, the ensemble last) and
 
 from typing import Any
 
-from pydantic import ConfigDict, Field, create_model
+from pydantic import Field
 
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.config import ClosedLoopConfig, RuleSlice
+from synergy_elbow.config import ClosedLoopConfig, RuleSlice, part_of
 
 Raw = dict[str, Any]
 
 _NOT_IN_EPISODES = ("subjects", "animation_subject", "animation_fps")
-EpisodeConfig = create_model(
+EpisodeConfig = part_of(
     "EpisodeConfig",
-    __config__=ConfigDict(extra="forbid", frozen=True),
-    __doc__="``study3.closed_loop`` without whom to simulate and the animation: what the "
+    ClosedLoopConfig,
+    drop=_NOT_IN_EPISODES,
+    module=__name__,
+    doc="``study3.closed_loop`` without whom to simulate and the animation: what the "
     "episodes read (its fields, types and descriptions).",
-    **{
-        k: (f.annotation, f)
-        for k, f in ClosedLoopConfig.model_fields.items()
-        if k not in _NOT_IN_EPISODES
-    },
 )
 
 

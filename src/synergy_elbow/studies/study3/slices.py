@@ -13,16 +13,18 @@ able-bodied P3 subjects), ``amputees``, ``synthetic``, and the export names ``ex
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from synergy_elbow.config import (
     AngleName,
     ArmConfig,
     CnnLstmConfig,
     FilterConfig,
+    LiveConfig,
     Protocol,
     RuleSlice,
     TrainingConfig,
+    part_of,
 )
 
 Raw = dict[str, Any]
@@ -157,18 +159,14 @@ class EvaluateStudy3Slice(EvalSubjectsSlice):
         return {**super().take(config, **context), "trace_subject": trace}
 
 
-class LiveFrameRules(BaseModel):
-    """The frame rules of ``study3.live`` (same names and types): whether the service
-    low-passes its inputs, what it does with a bad frame and an answer."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    filter: bool
-    input_bound_deg: float
-    rom_deg: dict[Literal["el_x", "el_y"], tuple[float, float]]
-    max_jump: int
-    resync_frames: int
-    unsure_sd_deg: float | None
+LiveFrameRules = part_of(
+    "LiveFrameRules",
+    LiveConfig,
+    keep=("filter", "input_bound_deg", "rom_deg", "max_jump", "resync_frames", "unsure_sd_deg"),
+    module=__name__,
+    doc="The frame rules of ``study3.live`` (its fields): whether the service low-passes its "
+    "inputs, what it does with a bad frame and an answer.",
+)
 
 
 class LivePathSlice(_Study3Slice):
