@@ -228,8 +228,8 @@ study1:
   methodologies: {"synergy2": {"variant": "syn5", "components": 2}, "synergy1": {"variant": "syn2", "components": 1}, "direct": {"variant": null, "components": 0}}
   # LSTM depths M1, M2, M3
   layers: [1, 2, 3]
-  # input sets (SPEC §6 table)
-  inputs: [2, 3, 4, 6]
+  # input sets by name: the source's scenario numbers, each its count of inputs (SPEC §6 table)
+  inputs: ["2", "3", "4", "6"]
   # previous time steps per prediction (SPEC §6)
   window: 10
   # averages: the subject's averaged dataset-1 movements (our reading of the source; SPEC §6 does not say); movements: every single dataset-1 movement, activations by projection onto W
@@ -270,8 +270,8 @@ study1:
   cross_subject:
     # depth of the transferred models (SPEC §6: M2)
     layers: 2
-    # input sets transferred (SPEC §6: best 6, worst 2)
-    inputs: [6, 2]
+    # input sets transferred, by name (SPEC §6: best 6, worst 2)
+    inputs: ["6", "2"]
     # degrees of direct estimation from the model subject's elbow scaling (an amputee has none of their own) or the test subject's (protocol test only)
     direct_scaling: "model"
     # whose synergy matrix, mean and scaling reconstruct the elbow: test = the test subject's own (the source's protocol; an amputee has none), model = the model subject's, generic = pooled over the other subjects (both amputee-feasible)
@@ -330,8 +330,8 @@ study2:
     repetitions: 4
     # the rollout fails if any target's mean fingertip error exceeds this, m
     max_mean_error_m: 0.03
-  # network inputs (SPEC §7)
-  inputs: ["sh_x", "sh_y", "sh_z"]
+  # the network inputs' columns: study 2's one input set (SPEC §7)
+  input_columns: ["sh_x", "sh_y", "sh_z"]
   # previous time steps per prediction
   window: 10
   # CNN-LSTM (SPEC §7)

@@ -31,6 +31,7 @@ from torch.utils.data import DataLoader, TensorDataset
 from synergy_elbow import preprocess as pp
 from synergy_elbow.cohort import CohortConfig, generate_recording
 from synergy_elbow.models import LSTMRegressor, ModelSpec
+from synergy_elbow.studies.study1.names import INPUT_SETS, VELOCITY
 from synergy_elbow.synergy import fit_synergies, stack_movements
 from synergy_elbow.train import (
     DEFAULT_LSTM,
@@ -47,13 +48,8 @@ N_SAMPLES = 200
 SEED = 20230401
 ARM = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
 ELBOW = ["el_x", "el_y"]
-VEL = {"sh_dx": "sh_x", "sh_dy": "sh_y", "sh_dz": "sh_z"}
-INPUTS = {
-    2: ["sh_y", "sh_z"],
-    3: ["sh_x", "sh_y", "sh_z"],
-    4: ["sh_y", "sh_z", "sh_dy", "sh_dz"],
-    6: ["sh_x", "sh_y", "sh_z", "sh_dx", "sh_dy", "sh_dz"],
-}
+VEL = VELOCITY
+INPUTS = {name: list(columns) for name, columns in INPUT_SETS.items()}
 METHODS = ("direct", "syn1", "syn2")
 SEGMENT = dict(threshold_frac=0.05, min_speed_deg_s=10, min_rest_s=0.6, min_duration_s=0.25)
 
@@ -130,7 +126,7 @@ def _to_elbow_deg(data: dict, method: str, pred: np.ndarray) -> np.ndarray:
     return pp.invert_scaling(scaled.astype(float), data["scaling"], columns=ELBOW)
 
 
-def grid_case(data: dict, method: str, n_inputs: int) -> dict:
+def grid_case(data: dict, method: str, n_inputs: str) -> dict:
     """Windows of one (methodology, inputs) case: train X/Y/index, test X, truth (deg)."""
     cols = INPUTS[n_inputs]
     per_target = [g[cols].to_numpy() for _, g in data["train"].groupby("target", sort=True)]

@@ -92,7 +92,7 @@ def required_columns(wildcards):
     if has_elbow(wildcards.protocol, wildcards.subject):
         columns += ELBOW
     if config["study2"]["protocol"] == wildcards.protocol:
-        columns += config["study2"]["inputs"]
+        columns += config["study2"]["input_columns"]
     if config["study3"]["protocol"] == wildcards.protocol:
         columns += [c for cols in config["study3"]["inputs"].values() for c in cols]
     return list(dict.fromkeys(columns))

@@ -77,3 +77,26 @@ def test_a_renamed_and_an_added_column_compare_as_declared(tmp_path, capsys):
     argv = [str(a), str(b), "--renamed", "model=kind", "--added", "model", "--added", "kind"]
     assert main(argv) == 1
     assert "4 tables, 3 identical, 1 differ" in capsys.readouterr().out
+
+
+def test_a_column_declared_as_text_compares_its_values_as_text(tmp_path, capsys):
+    """Study 1's ``inputs``: the int code 6 became the name "6". Declared, the before
+    values are read as text and must still match one for one; undeclared, the dtype
+    differs; a changed value or a text column that stayed text is compared as it is."""
+    before = _table(inputs=[6, 2])
+    a = _run(tmp_path / "a", {"x.parquet": before, "y.parquet": before, "z.parquet": _table()})
+    b = _run(
+        tmp_path / "b",
+        {
+            "x.parquet": before.assign(inputs=["6", "2"]),
+            "y.parquet": before.assign(inputs=["6", "3"]),
+            "z.parquet": _table(),
+        },
+    )
+    assert "dtype" in dict((d.path, d.why) for d in compare_runs(a, b)[1])["results/x.parquet"]
+    n, diffs = compare_runs(a, b, as_text=["inputs", "subject"])
+    assert [(d.path, d.why) for d in diffs] == [
+        ("results/y.parquet", "column inputs, row 1: '2' before, '3' after")
+    ]
+    assert main([str(a), str(b), "--as-text", "inputs"]) == 1
+    assert "3 tables, 2 identical, 1 differ" in capsys.readouterr().out

@@ -62,3 +62,28 @@ def test_a_study_without_subjects_is_a_config_error(subjects, study, needed):
 def test_variants_need_two_distinct_dofs():
     with pytest.raises(ConfigError, match="variants.solo"):
         validate_config({"synergies": {"variants": {"solo": ["el_x"]}}})
+
+
+@pytest.mark.parametrize(
+    ("override", "key", "why"),
+    [
+        ({"study1": {"inputs": [2, 6]}}, "study1.inputs.0", r"write '2' \(quoted\)"),
+        (
+            {"study1": {"cross_subject": {"inputs": ["6", 2]}}},
+            "study1.cross_subject.inputs.1",
+            "'2'",
+        ),
+        ({"study1": {"inputs": ["5"]}}, "study1.inputs.0", "'2', '3', '4' or '6'"),
+        ({"study2": {"inputs": ["sh_x"]}}, "study2", "renamed input_columns"),
+        ({"study2": {"input_columns": ["shx"]}}, "study2.input_columns.0", "'sh_x'"),
+    ],
+)
+def test_inputs_name_an_input_set_in_every_study(override, key, why):
+    """``inputs`` is an input set's name (a str) in studies 1 and 3; study 2's one set is
+    its ``input_columns``. The old spellings fail naming the key and the new form."""
+    with pytest.raises(ConfigError, match=rf"config key {key}\b(.|\n)*{why}"):
+        validate_config(override)
+    cfg = validate_config({"study1": {"inputs": ["6"], "cross_subject": {"inputs": ["6"]}}})
+    assert cfg["study1"]["inputs"] == ["6"] and cfg["study2"]["input_columns"] == list(
+        cfg["study3"]["inputs"]["3dof"]
+    )

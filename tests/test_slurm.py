@@ -30,9 +30,9 @@ TINY = {
     },
     "study1": {
         "layers": [1],
-        "inputs": [2],
+        "inputs": ["2"],
         "training": {"epochs": 5},
-        "cross_subject": {"layers": 1, "inputs": [2]},
+        "cross_subject": {"layers": 1, "inputs": ["2"]},
     },
 }
 # Stage targets, not `all`: the tiny run covers the stages that exist on every checkout.

@@ -92,13 +92,13 @@ def test_velocity_of_a_ramp_is_its_slope():
 
 
 def test_input_sets_follow_the_spec_table():
-    assert INPUT_SETS[2] == ("sh_y", "sh_z")  # no shoulder rotation: amputees' hardest DOF
-    assert set(INPUT_SETS[6]) == {"sh_x", "sh_y", "sh_z", "sh_dx", "sh_dy", "sh_dz"}
+    assert INPUT_SETS["2"] == ("sh_y", "sh_z")  # no shoulder rotation: amputees' hardest DOF
+    assert set(INPUT_SETS["6"]) == {"sh_x", "sh_y", "sh_z", "sh_dx", "sh_dy", "sh_dz"}
 
 
 def test_feature_scaling_maps_training_inputs_to_unit_range(data):
     train, fscale, _ = data
-    seqs = sequences(train, fscale, inputs=INPUT_SETS[6], by=["target"])
+    seqs = sequences(train, fscale, columns=INPUT_SETS["6"], by=["target"])
     stacked = np.concatenate(seqs.inputs)
     np.testing.assert_allclose(stacked.min(axis=0), -1, atol=1e-12)
     np.testing.assert_allclose(stacked.max(axis=0), 1, atol=1e-12)
@@ -161,7 +161,7 @@ def _tiny_grid():
     return GridSpec(
         methods=METHODS,
         layers=[1],
-        inputs=[2, 6],
+        inputs=["2", "6"],
         window=10,
         model={"hidden_size": 8, "dropout": 0.1},
         train=TrainConfig(epochs=3, min_epochs=0, batch_size=64),
@@ -199,7 +199,7 @@ def test_grid_trains_saves_and_is_deterministic(data, tmp_path):
         first["metrics"].drop(columns="train_s"), second["metrics"].drop(columns="train_s")
     )
     model, spec, extra = load_model(paths["direct_M1_I2"])
-    assert extra["inputs"] == 2 and spec.num_layers == 1
+    assert extra["inputs"] == "2" and spec.num_layers == 1
     x = np.zeros((4, 10, 2), dtype=np.float32)
     np.testing.assert_array_equal(
         predict(model, x), predict(load_model(paths["direct_M1_I2"])[0], x)
@@ -214,7 +214,7 @@ def test_grid_logs_progress_and_keeps_traces_of_a_reduced_grid(data, tmp_path, c
     _, fscale, weights = data
     scaling = fscale[fscale["column"].isin(ANGLES)]
     test = _averages().rename(columns={"target": "movement"}).assign(target=1)
-    grid = replace(_tiny_grid(), inputs=[2])  # no (2 layers, 6 inputs) model to trace
+    grid = replace(_tiny_grid(), inputs=["2"])  # no (2 layers, 6 inputs) model to trace
     with caplog.at_level(logging.INFO, logger="synergy_elbow.studies.study1.train"):
         out = train_subject_grid(
             _averages(),
@@ -235,7 +235,7 @@ def test_grid_logs_progress_and_keeps_traces_of_a_reduced_grid(data, tmp_path, c
     assert all("elapsed" in line and "s left" in line for line in lines)
     assert lines[-1].endswith("about 0 s left")
     traced = out["predictions"][["layers", "inputs"]].drop_duplicates()
-    assert traced.to_numpy().tolist() == [[1, 2]]
+    assert traced.to_numpy().tolist() == [[1, "2"]]
     assert out["predictions"]["methodology"].nunique() == 3
 
 

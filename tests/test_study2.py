@@ -128,7 +128,7 @@ def test_cnn_lstm_learns_a_planted_mapping_and_predicts_degrees():
     sequences = [g[COLUMNS] for _, g in train.groupby("movement")]
     fitted = fit_elbow_model(
         sequences,
-        inputs=["sh_x", "sh_y", "sh_z"],
+        input_columns=["sh_x", "sh_y", "sh_z"],
         window=5,
         network=CnnLstmConfig(conv_channels=8, kernel_size=3, lstm_hidden=24, lstm_layers=2),
         training=TrainingConfig(epochs=60, min_epochs=60, batch_size=64, learning_rate=3e-3),
@@ -272,7 +272,11 @@ def test_slices_hold_the_config_values():
         s2.training,
         s2.scenario_b,
     )
-    assert (train.inputs, train.window, train.human_avg) == (s2.inputs, s2.window, s2.human_avg)
+    assert (train.input_columns, train.window, train.human_avg) == (
+        s2.input_columns,
+        s2.window,
+        s2.human_avg,
+    )
     assert train.training.precision == "auto" and train.training.fused_adam
     assert train.train_session == CONFIG["preprocess"]["train_session"]["P2"]
     assert type(TrainStudy2Slice.of(CONFIG)["window"]) is int

@@ -31,7 +31,7 @@ TINY = {
     },
     "study1": {
         "layers": [1, 2],
-        "inputs": [2, 6],
+        "inputs": ["2", "6"],
         "training": {"epochs": 25, "patience": 10},
     },
     "study2": {

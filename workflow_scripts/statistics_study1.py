@@ -2,7 +2,7 @@
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study1.figures import plot_cross_subject, plot_traces
-from synergy_elbow.studies.study1.names import table_schemas
+from synergy_elbow.studies.study1.names import input_order, table_schemas
 from synergy_elbow.studies.study1.slices import StatisticsStudy1Slice
 from synergy_elbow.studies.study1.stats import (
     comparisons,
@@ -21,7 +21,7 @@ def main(smk) -> None:
     cs = cfg.cross_subject
     metrics = read_tables(smk.input.metrics, "study1_metrics")
     cross = read_table(smk.input.cross, "study1_cross")
-    layers, inputs = cs.layers, max(cs.inputs)
+    layers, inputs = cs.layers, max(cs.inputs, key=input_order)
     corr = correlation_table(metrics, layers=layers, inputs=inputs)
     sets = comparisons(
         metrics,

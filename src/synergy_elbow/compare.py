@@ -12,7 +12,10 @@ A refactor that renames a column says so: ``--renamed OLD=NEW`` compares the bef
 ``OLD`` with the after run's ``NEW`` (in a table that had no ``NEW`` before and has one after;
 a table that kept ``OLD`` as it was passes too), ``--added NAME`` leaves a column that only the
 after run has out. Each table's rows and every other column must still be identical; where
-either option touches a table, the columns' order is not compared.
+either option touches a table, the columns' order is not compared. A column whose values
+became text (study 1's ``inputs``: the code ``6`` became the name ``"6"``) is declared with
+``--as-text NAME``: where the after run holds text and the before run did not, the before
+values are compared as their text (``str``), so every value must still match.
 """
 
 from __future__ import annotations
@@ -58,12 +61,15 @@ def compare_table(
     *,
     renamed: Mapping[str, str] | None = None,
     added: Collection[str] = (),
+    as_text: Collection[str] = (),
 ) -> str | None:
     """Why two tables differ, or None when they are identical (wall time aside), read
     either with the columns ``renamed`` old -> new (where the after table has the new name
     and the before table has not) or as they are, a column ``added`` by the after run left
-    out in both readings."""
+    out in both readings, the before values of a column in ``as_text`` read as text where
+    the after run's are text and the before run's were not."""
     a0, b0 = _comparable(before), _comparable(after)
+    a0 = _as_text(a0, b0, as_text)
     rename = {
         o: n
         for o, n in (renamed or {}).items()
@@ -76,6 +82,23 @@ def compare_table(
         if reasons[-1] is None:
             return None
     return reasons[0]
+
+
+def _is_text(column: pd.Series) -> bool:
+    return pd.api.types.is_string_dtype(column) or (
+        column.dtype == object and bool(column.map(lambda v: isinstance(v, str)).all())
+    )
+
+
+def _as_text(a: pd.DataFrame, b: pd.DataFrame, names: Collection[str]) -> pd.DataFrame:
+    """``a`` with each column of ``names`` that is text in ``b`` and not in ``a`` as text,
+    of ``b``'s dtype (missing values stay missing)."""
+    cast = {
+        c: a[c].map(str, na_action="ignore").astype(b[c].dtype)
+        for c in names
+        if c in a.columns and c in b.columns and _is_text(b[c]) and not _is_text(a[c])
+    }
+    return a.assign(**cast) if cast else a
 
 
 def _compare_columns(a: pd.DataFrame, b: pd.DataFrame, *, ordered: bool) -> str | None:
@@ -110,13 +133,14 @@ def compare_runs(
     *,
     renamed: Mapping[str, str] | None = None,
     added: Collection[str] = (),
+    as_text: Collection[str] = (),
 ) -> tuple[int, list[Difference]]:
     """The number of tables compared and every difference between the two runs."""
     old, new = tables(before), tables(after)
     diffs = [Difference(p, "only before") for p in sorted(set(old) - set(new))]
     diffs += [Difference(p, "only after") for p in sorted(set(new) - set(old))]
     for rel in sorted(set(old) & set(new)):
-        why = compare_table(old[rel], new[rel], renamed=renamed, added=added)
+        why = compare_table(old[rel], new[rel], renamed=renamed, added=added, as_text=as_text)
         if why is not None:
             diffs.append(Difference(rel, why))
     return len(set(old) | set(new)), diffs
@@ -140,12 +164,21 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME",
         help="a column only the after run has, not compared (repeatable)",
     )
+    parser.add_argument(
+        "--as-text",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a column whose values the after run writes as text (repeatable)",
+    )
     args = parser.parse_args(argv)
     bad = [r for r in args.renamed if r.count("=") != 1 or "" in r.split("=")]
     if bad:
         parser.error(f"--renamed takes OLD=NEW, got {bad}")
     renamed = dict(r.split("=") for r in args.renamed)
-    n, diffs = compare_runs(args.before, args.after, renamed=renamed, added=args.added)
+    n, diffs = compare_runs(
+        args.before, args.after, renamed=renamed, added=args.added, as_text=args.as_text
+    )
     for d in diffs:
         print(f"DIFFERS {d.path}: {d.why}")
     print(f"{n} tables, {n - len(diffs)} identical, {len(diffs)} differ")

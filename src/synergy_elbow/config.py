@@ -6,11 +6,20 @@ raises :class:`ConfigError` naming the dotted key, the value and what is allowed
 
 import re
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    model_validator,
+)
 
 from synergy_elbow.cohort.params import CohortConfig
+from synergy_elbow.studies.study1.names import InputSetName
 
 Protocol = Literal["P1", "P2", "P3"]
 AngleName = Literal["sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z"]
@@ -245,10 +254,25 @@ class TrainingConfig(_Strict):
     )
 
 
+def _input_set_name(value: Any) -> Any:
+    if isinstance(value, int) and not isinstance(value, bool):
+        raise ValueError(
+            f"input sets are named by strings, as in study 3: write {str(value)!r} "
+            f"(quoted), not {value}"
+        )
+    return value
+
+
+# study 1's input sets by name ("2", "3", "4", "6"; studies.study1.names.INPUT_SETS)
+Study1Inputs = Annotated[InputSetName, BeforeValidator(_input_set_name)]
+
+
 class CrossSubjectConfig(_Strict):
     layers: int = Field(2, ge=1, description="depth of the transferred models (SPEC §6: M2)")
-    inputs: list[Literal[2, 3, 4, 6]] = Field(
-        [6, 2], min_length=1, description="input sets transferred (SPEC §6: best 6, worst 2)"
+    inputs: list[Study1Inputs] = Field(
+        ["6", "2"],
+        min_length=1,
+        description="input sets transferred, by name (SPEC §6: best 6, worst 2)",
     )
     direct_scaling: Literal["model", "test_subject"] = Field(
         "model",
@@ -282,8 +306,11 @@ class Study1Config(_Strict):
         description="what the networks predict (SPEC §6)",
     )
     layers: list[int] = Field([1, 2, 3], min_length=1, description="LSTM depths M1, M2, M3")
-    inputs: list[Literal[2, 3, 4, 6]] = Field(
-        [2, 3, 4, 6], min_length=1, description="input sets (SPEC §6 table)"
+    inputs: list[Study1Inputs] = Field(
+        ["2", "3", "4", "6"],
+        min_length=1,
+        description="input sets by name: the source's scenario numbers, each its count of "
+        "inputs (SPEC §6 table)",
     )
     window: int = Field(10, ge=1, description="previous time steps per prediction (SPEC §6)")
     train_on: Literal["averages", "movements"] = Field(
@@ -385,8 +412,10 @@ class Study2Config(_Strict):
     protocol: Protocol = Field("P2", description="protocol of study 2 (SPEC §3: P2)")
     test_session: str = Field("s2", description="session the models are tested on")
     drl: DrlConfig = Field(default_factory=DrlConfig, description="the DRL arm and its data")
-    inputs: list[str] = Field(
-        ["sh_x", "sh_y", "sh_z"], min_length=1, description="network inputs (SPEC §7)"
+    input_columns: list[AngleName] = Field(
+        ["sh_x", "sh_y", "sh_z"],
+        min_length=1,
+        description="the network inputs' columns: study 2's one input set (SPEC §7)",
     )
     window: int = Field(10, ge=1, description="previous time steps per prediction")
     network: CnnLstmConfig = Field(default_factory=CnnLstmConfig, description="CNN-LSTM (SPEC §7)")
@@ -415,6 +444,16 @@ class Study2Config(_Strict):
         None, description="subject of the trace figure (Fig 3.7); null = the first"
     )
     alpha: float = Field(0.05, gt=0, lt=1, description="significance level of ANOVA/Tukey")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed_inputs(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "inputs" in data:
+            raise ValueError(
+                "inputs: renamed input_columns (inputs names an input set in every study; "
+                "study 2's one set is given by its columns)"
+            )
+        return data
 
 
 class ArmConfig(_Strict):

@@ -166,12 +166,12 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study1_metrics",
-            1,
+            2,
             {
                 "subject": "str",
                 "methodology": "str",
                 "layers": "int",
-                "inputs": "int",
+                "inputs": "str",
                 "dof": "str",
                 "metric": "str",
                 "value": "float",
@@ -183,12 +183,12 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study1_predictions",
-            1,
+            2,
             {
                 "subject": "str",
                 "methodology": "str",
                 "layers": "int",
-                "inputs": "int",
+                "inputs": "str",
                 "movement": "int",
                 "sample": "int",
                 "actual_el_x": "float",
@@ -200,12 +200,12 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study1_history",
-            1,
+            2,
             {
                 "subject": "str",
                 "methodology": "str",
                 "layers": "int",
-                "inputs": "int",
+                "inputs": "str",
                 "epoch": "int",
                 "train_loss": "float",
                 "val_loss": "float",
@@ -215,13 +215,13 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "study1_cross",
-            2,
+            3,
             {
                 "test_subject": "str",
                 "model_subject": "str",
                 "methodology": "str",
                 "layers": "int",
-                "inputs": "int",
+                "inputs": "str",
                 "protocol": "str",
                 "dof": "str",
                 "metric": "str",

@@ -81,15 +81,16 @@ class Sequences:
 
 
 def sequences(
-    table: pd.DataFrame, scaling: pd.DataFrame, /, *, inputs: Sequence[str], by: Sequence[str]
+    table: pd.DataFrame, scaling: pd.DataFrame, /, *, columns: Sequence[str], by: Sequence[str]
 ) -> Sequences:
-    """Split a table (with velocities) into per-sequence input and elbow arrays."""
+    """Split a table (with velocities) into per-sequence arrays of the input ``columns`` and
+    the elbow."""
     scaled = apply_scaling(table, scaling)
     groups = [g for _, g in scaled.groupby(list(by), sort=True)]
     raw = [table.loc[g.index] for g in groups]
     has_elbow = all(c in table.columns for c in ELBOW)
     return Sequences(
-        inputs=[g[list(inputs)].to_numpy(float) for g in groups],
+        inputs=[g[list(columns)].to_numpy(float) for g in groups],
         elbow_norm=[g[list(ELBOW)].to_numpy(float) for g in groups] if has_elbow else [],
         elbow_deg=[r[list(ELBOW)].to_numpy(float) for r in raw] if has_elbow else [],
         keys=pd.DataFrame([g[list(by)].iloc[0] for g in groups]).reset_index(drop=True),

@@ -30,7 +30,7 @@ class TestSet:
     """A subject's test data ready for any model: inputs per input set, actual degrees."""
 
     subject: str
-    windows: dict[int, np.ndarray]
+    windows: dict[str, np.ndarray]
     actual_deg: np.ndarray
     weights: pd.DataFrame
     scaling: pd.DataFrame
@@ -42,7 +42,7 @@ def test_set(
     fscale: pd.DataFrame,
     weights: pd.DataFrame,
     *,
-    inputs: Sequence[int],
+    inputs: Sequence[str],
     window: int,
     by: Sequence[str],
 ) -> TestSet:
@@ -50,7 +50,7 @@ def test_set(
     test = add_velocities(test, by=by)
     windows, actual = {}, None
     for n in inputs:
-        seqs = sequences(test, fscale, inputs=INPUT_SETS[n], by=by)
+        seqs = sequences(test, fscale, columns=INPUT_SETS[n], by=by)
         windows[n] = make_windows(seqs.inputs, None, window=window)[0]
         actual = np.concatenate(seqs.elbow_deg)
     return TestSet(subject, windows, actual, weights, fscale)

@@ -8,6 +8,7 @@ import pandas as pd
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.figures import new_figure, save_figure
 from synergy_elbow.metrics import mean_rmse_rows
+from synergy_elbow.studies.study1.names import input_order
 
 COLORS = {"synergy2": "tab:blue", "synergy1": "tab:orange", "direct": "tab:green"}
 
@@ -16,7 +17,13 @@ def plot_rmse_bars(metrics: pd.DataFrame, path: str | Path, *, subject: str) -> 
     """Mean elbow RMSE (deg) of all scenarios of one subject: inputs x depth x methodology."""
     rmse = mean_rmse_rows(metrics)
     methods = list(dict.fromkeys(rmse["methodology"]))
-    scenarios = rmse[["inputs", "layers"]].drop_duplicates().sort_values(["inputs", "layers"])
+    scenarios = (
+        rmse[["inputs", "layers"]]
+        .drop_duplicates()
+        .sort_values(
+            ["inputs", "layers"], key=lambda c: c.map(input_order) if c.name == "inputs" else c
+        )
+    )
     fig = new_figure(max(6.0, 0.55 * len(scenarios)), 3.6)
     ax = fig.add_subplot()
     width = 0.8 / len(methods)
@@ -88,7 +95,7 @@ def plot_cross_subject(cross: pd.DataFrame, path: str | Path) -> Path:
     rmse = mean_rmse_rows(cross)
     if "protocol" not in rmse.columns:
         rmse = rmse.assign(protocol="test")
-    inputs = sorted(rmse["inputs"].unique(), reverse=True)
+    inputs = sorted(rmse["inputs"].unique(), key=input_order, reverse=True)
     protocols = list(dict.fromkeys(rmse["protocol"]))
     fig = new_figure(4.0 * len(inputs), 3.2 * len(protocols))
     axes = fig.subplots(len(protocols), len(inputs), squeeze=False, sharey=True)

@@ -10,6 +10,7 @@ from synergy_elbow.config import (
     LstmConfig,
     MethodologyConfig,
     RuleSlice,
+    Study1Inputs,
     TrainingConfig,
 )
 
@@ -21,7 +22,7 @@ class TrainStudy1Slice(RuleSlice):
 
     methodologies: dict[str, MethodologyConfig]
     layers: list[int] = Field(description="LSTM depths")
-    inputs: list[Literal[2, 3, 4, 6]] = Field(description="input sets")
+    inputs: list[Study1Inputs] = Field(description="input sets by name")
     window: int = Field(description="previous time steps per prediction")
     train_on: Literal["averages", "movements"]
     average_time_base: Literal["normalised", "fs"]

@@ -36,7 +36,7 @@ SOURCE = {
 }
 
 
-def correlation_table(metrics: pd.DataFrame, *, layers: int, inputs: int) -> pd.DataFrame:
+def correlation_table(metrics: pd.DataFrame, *, layers: int, inputs: str) -> pd.DataFrame:
     """Table 2.3: Pearson r per subject, methodology and elbow DOF, with its SPEC band."""
     part = metrics[
         (metrics["metric"] == "r") & (metrics["layers"] == layers) & (metrics["inputs"] == inputs)
@@ -51,8 +51,8 @@ def comparisons(
     cross: pd.DataFrame,
     *,
     layers: int,
-    inputs: int,
-    cross_inputs: list[int],
+    inputs: str,
+    cross_inputs: list[str],
     alpha: float,
     protocols: Sequence[str] = ("test",),
 ) -> dict[str, dict[str, pd.DataFrame]]:
@@ -80,8 +80,8 @@ def numbered_tables(
     corr: pd.DataFrame,
     sets: Mapping[str, Mapping[str, pd.DataFrame]],
     *,
-    inputs: int,
-    cross_inputs: list[int],
+    inputs: str,
+    cross_inputs: list[str],
     protocols: Sequence[str] = ("test",),
 ) -> dict[str, pd.DataFrame]:
     """The source's table numbers mapped to our tables (tidy; index made a column); the

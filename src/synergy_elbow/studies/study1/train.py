@@ -26,7 +26,7 @@ from synergy_elbow.studies.study1.data import (
     targets,
     to_elbow_deg,
 )
-from synergy_elbow.studies.study1.names import INPUT_SETS, grid_keys, model_name
+from synergy_elbow.studies.study1.names import INPUT_SETS, grid_keys, input_order, model_name
 from synergy_elbow.studies.study1.slices import TrainStudy1Slice
 from synergy_elbow.train import (
     TrainConfig,
@@ -45,22 +45,22 @@ class GridSpec:
 
     methods: Mapping[str, Methodology]
     layers: Sequence[int]
-    inputs: Sequence[int]
+    inputs: Sequence[str]
     window: int
     model: Mapping[str, float]
     train: TrainConfig
-    trace: tuple[int, int] = (2, 6)  # layers, inputs of the stored test traces
+    trace: tuple[int, str] = (2, "6")  # layers, inputs of the stored test traces
 
-    def keys(self) -> list[tuple[str, int, int]]:
+    def keys(self) -> list[tuple[str, int, str]]:
         return grid_keys(self.methods, self.layers, self.inputs)
 
-    def trace_key(self) -> tuple[int, int]:
+    def trace_key(self) -> tuple[int, str]:
         """``trace`` where the grid has it, else its deepest model on the most inputs (a
         reduced grid still stores test traces for the figure)."""
         layers, inputs = self.trace
         if layers in self.layers and inputs in self.inputs:
             return self.trace
-        return max(self.layers), max(self.inputs)
+        return max(self.layers), max(self.inputs, key=input_order)
 
 
 def grid_spec(cfg: TrainStudy1Slice) -> GridSpec:
@@ -84,10 +84,10 @@ class SubjectData:
     train_targets: dict[str, np.ndarray]
 
 
-def _prepare(train, test, scaling, weights, grid: GridSpec, inputs: int, by_train, by_test):
+def _prepare(train, test, scaling, weights, grid: GridSpec, inputs: str, by_train, by_test):
     columns = INPUT_SETS[inputs]
-    tr = sequences(train, scaling, inputs=columns, by=by_train)
-    te = sequences(test, scaling, inputs=columns, by=by_test)
+    tr = sequences(train, scaling, columns=columns, by=by_train)
+    te = sequences(test, scaling, columns=columns, by=by_test)
     y = {
         name: targets(train, scaling, weights, method, by=by_train)
         for name, method in grid.methods.items()

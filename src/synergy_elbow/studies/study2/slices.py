@@ -48,7 +48,7 @@ class RolloutDrlSlice(_DrlSlice):
 class TrainStudy2Slice(RuleSlice):
     """Rule train_study2: one CNN-LSTM on the data its kind trains on."""
 
-    inputs: list[str] = Field(description="network inputs")
+    input_columns: list[AngleName] = Field(description="the network inputs' columns")
     window: int = Field(description="previous time steps per prediction")
     network: CnnLstmConfig = Field(description="CNN-LSTM sizes")
     training: TrainingConfig = Field(description="trainer (precision, Adam kernel included)")
@@ -59,7 +59,7 @@ class TrainStudy2Slice(RuleSlice):
     @classmethod
     def take(cls, config: dict[str, Any], **context: Any) -> dict[str, Any]:
         s2 = config["study2"]
-        keys = ("inputs", "window", "network", "training", "human_avg", "scenario_b")
+        keys = ("input_columns", "window", "network", "training", "human_avg", "scenario_b")
         return {k: s2[k] for k in keys} | {"train_session": _train_session(config)}
 
 

@@ -45,10 +45,13 @@ def _scaling_frame(extra: Mapping[str, Any]) -> pd.DataFrame:
 
 
 def _windows(
-    sequences: Sequence[pd.DataFrame], scaling: pd.DataFrame, inputs: Sequence[str], window: int
+    sequences: Sequence[pd.DataFrame],
+    scaling: pd.DataFrame,
+    input_columns: Sequence[str],
+    window: int,
 ):
     scaled = [apply_scaling(s, scaling) for s in sequences]
-    x = [s[list(inputs)].to_numpy(float) for s in scaled]
+    x = [s[list(input_columns)].to_numpy(float) for s in scaled]
     has_elbow = all(c in sequences[0].columns for c in ELBOW)
     y = [s[list(ELBOW)].to_numpy(float) for s in scaled] if has_elbow else None
     return make_windows(x, y, window=window)
@@ -58,7 +61,7 @@ def fit_elbow_model(
     sequences: Sequence[pd.DataFrame],
     /,
     *,
-    inputs: Sequence[str],
+    input_columns: Sequence[str],
     window: int,
     network: CnnLstmConfig,
     training: TrainingConfig,
@@ -72,13 +75,13 @@ def fit_elbow_model(
     """
     from synergy_elbow.train import realtime_extra
 
-    columns = [*inputs, *ELBOW]
+    columns = [*input_columns, *ELBOW]
     scaling = fit_scaling(pd.concat(list(sequences), ignore_index=True), columns=columns)
-    X, Y, index = _windows(sequences, scaling, inputs, window)
-    spec = ModelSpec("cnn_lstm", len(inputs), len(ELBOW), **network.model_dump())
+    X, Y, index = _windows(sequences, scaling, input_columns, window)
+    spec = ModelSpec("cnn_lstm", len(input_columns), len(ELBOW), **network.model_dump())
     cfg = TrainConfig(**training.model_dump(), seed=seed)
     result = fit_model(spec, X, Y, cfg, index=index, progress=progress)
-    extra = realtime_extra(inputs, scaling, outputs=ELBOW, window=window)
+    extra = realtime_extra(input_columns, scaling, outputs=ELBOW, window=window)
     extra |= {"n_windows": len(X), "n_sequences": len(sequences)}
     return FittedModel(result.model, spec, extra, result, len(X))
 
@@ -122,7 +125,7 @@ def fit_named_model(
     kind, _ = parse_model(name)
     sequences = training_data(
         kind,
-        columns=[*cfg.inputs, *ELBOW],
+        columns=[*cfg.input_columns, *ELBOW],
         averages=None
         if averages is None
         else training_averages(averages, session=cfg.train_session),
@@ -138,7 +141,7 @@ def fit_named_model(
     )
     return fit_elbow_model(
         sequences,
-        inputs=cfg.inputs,
+        input_columns=cfg.input_columns,
         window=cfg.window,
         network=cfg.network,
         training=cfg.training,
