@@ -19,7 +19,6 @@ from pydantic import (
 )
 
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.studies.study1.names import InputSetName
 
 Protocol = Literal["P1", "P2", "P3"]
 AngleName = Literal["sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z"]
@@ -263,7 +262,9 @@ def _input_set_name(value: Any) -> Any:
     return value
 
 
-# study 1's input sets by name ("2", "3", "4", "6"; studies.study1.names.INPUT_SETS)
+# study 1's input sets by name: the source's scenario numbers as strings, each the count
+# of its columns (studies.study1.names.INPUT_SETS gives them)
+InputSetName = Literal["2", "3", "4", "6"]
 Study1Inputs = Annotated[InputSetName, BeforeValidator(_input_set_name)]
 
 

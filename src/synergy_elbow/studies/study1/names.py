@@ -1,4 +1,4 @@
-"""Study 1's names, for the DAG and the package alike (no numpy, no torch): input-set codes,
+"""Study 1's names, for the DAG and the package alike (no numpy, no torch): input-set names,
 model names in grid order, and the numbered tables.
 
 ``inputs`` in study 1, as in study 3, is an input set's name (a str): the source's scenario
@@ -7,14 +7,13 @@ numbers of Table 2.1, ``"2"``, ``"3"``, ``"4"`` and ``"6"``, each the count of i
 """
 
 from collections.abc import Iterable, Sequence
-from typing import Literal
 
 from synergy_elbow.angles import SHOULDER
+from synergy_elbow.config import InputSetName
 
 # shoulder angular velocities (deg/s) and the angle each is the derivative of
 VELOCITY = {"sh_dx": "sh_x", "sh_dy": "sh_y", "sh_dz": "sh_z"}
 # SPEC §6, Table 2.1 of the source: the 2-input scenario is the one without shoulder rotation.
-InputSetName = Literal["2", "3", "4", "6"]
 INPUT_SETS: dict[InputSetName, tuple[str, ...]] = {
     "2": ("sh_y", "sh_z"),
     "3": SHOULDER,
@@ -29,7 +28,7 @@ def input_order(inputs: str) -> int:
 
 
 # the personalised comparison, then one table triple per cross-subject input set, in the
-# source's numbering; sets beyond the source's two are named by their code
+# source's numbering; sets beyond the source's two are named by their name
 PERSONALISED_TABLES = ("table_2_4", "table_2_5", "table_2_5_tukey")
 CROSS_TABLES = (("table_2_6", "table_2_7", "table_2_8"), ("table_2_9", "table_2_10", "table_2_11"))
 PARTS = ("descriptives", "anova", "tukey")

@@ -1,0 +1,94 @@
+"""The package's layers (docs/package.md): foundation, simulation, studies, deployment. No
+module imports a layer above its own, and no study imports another, except the few
+crossings the map names; a new one fails here until it is put on the map."""
+
+import ast
+from pathlib import Path
+from typing import get_args
+
+PKG = Path(__file__).resolve().parents[1] / "src" / "synergy_elbow"
+RANK = {"foundation": 0, "simulation": 1, "studies": 2, "deployment": 3}
+
+# (importing module, imported module): each one is named in docs/package.md
+ALLOWED = {
+    # the config's schema includes the cohort's parameters (a pydantic model, no numpy)
+    ("synergy_elbow.config", "synergy_elbow.cohort.params"),
+    ("synergy_elbow.slices", "synergy_elbow.cohort.params"),
+    # study 3 measures its models through the live path and checks their export
+    ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.live"),
+    ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.simulate"),
+    ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.export"),
+    ("synergy_elbow.studies.study3.evaluate", "synergy_elbow.realtime.export"),
+}
+
+
+def layer(module: str) -> tuple[str, str]:
+    """(layer, study) of a package module; study is '' outside the studies."""
+    parts = module.split(".")
+    top = parts[1] if len(parts) > 1 else ""
+    if top == "studies":
+        return "studies", parts[2] if len(parts) > 2 else ""
+    if top in ("realtime", "closed_loop"):
+        return "deployment", ""
+    if top in ("cohort", "drl"):
+        return "simulation", ""
+    return "foundation", ""
+
+
+def package_imports(pkg: Path = PKG):
+    """(module, imported package module) for every import in the package, lazy ones too."""
+    for path in sorted(pkg.rglob("*.py")):
+        rel = path.relative_to(pkg).with_suffix("").parts
+        package = ["synergy_elbow", *rel[:-1]]
+        module = ".".join(package if rel[-1] == "__init__" else [*package, rel[-1]])
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = package[: len(package) - node.level + 1] if node.level else []
+                if node.module:
+                    names = [".".join([*base, node.module])]
+                else:  # from . import sub
+                    names = [".".join([*base, a.name]) for a in node.names]
+            else:
+                continue
+            for name in names:
+                if name.startswith("synergy_elbow."):
+                    yield module, name
+
+
+def test_no_module_imports_upwards_or_sideways_beyond_the_map():
+    crossings = set()
+    for module, name in package_imports():
+        (own, study), (other, other_study) = layer(module), layer(name)
+        sideways = own == other == "studies" and other_study not in ("", study)
+        if RANK[other] > RANK[own] or sideways:
+            crossings.add((module, name))
+    assert crossings == ALLOWED
+
+
+def test_the_walk_sees_relative_and_lazy_imports(tmp_path):
+    """The checker would miss nothing: relative imports resolve, imports inside functions
+    count."""
+    pkg = tmp_path / "synergy_elbow"
+    (pkg / "studies" / "study1").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "studies" / "__init__.py").write_text("from . import study1\n")
+    (pkg / "studies" / "study1" / "stats.py").write_text(
+        "from .names import X\nfrom ..study2 import train\n"
+        "def f():\n    import synergy_elbow.realtime.export\n"
+    )
+    assert set(package_imports(pkg)) == {
+        ("synergy_elbow.studies", "synergy_elbow.studies.study1"),
+        ("synergy_elbow.studies.study1.stats", "synergy_elbow.studies.study1.names"),
+        ("synergy_elbow.studies.study1.stats", "synergy_elbow.studies.study2"),
+        ("synergy_elbow.studies.study1.stats", "synergy_elbow.realtime.export"),
+    }
+
+
+def test_study1_input_set_names_are_the_configs():
+    from synergy_elbow.config import InputSetName
+    from synergy_elbow.studies.study1.names import INPUT_SETS, input_order
+
+    assert tuple(INPUT_SETS) == get_args(InputSetName)
+    assert [input_order(n) for n in INPUT_SETS] == [int(n) for n in INPUT_SETS]
