@@ -8,11 +8,9 @@ from pathlib import Path
 from snakemake.logging import logger
 
 from synergy_elbow import tracking
-from synergy_elbow.angles import ELBOW, SHOULDER
-from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
 from synergy_elbow.codedeps import import_closure
 from synergy_elbow.config import validate_config
-from synergy_elbow.io.folder import Discovered, discover, load_options
+from synergy_elbow.dataset import Dataset
 from synergy_elbow.studies.study2.names import DRL
 
 config.update(validate_config(config))
@@ -23,7 +21,6 @@ RAW = config["data"]["folder"].rstrip("/")
 PROTOCOLS = config["data"]["protocols"]
 SYNTHETIC = config["data"]["source"] == "synthetic"
 VARIANTS = list(config["synergies"]["variants"])
-IMPORT_OPTIONS = load_options(config["data"]["importer"])
 
 tracking.configure_environment(
     config["mlflow"], os.getcwd(), spool=Path("results/mlflow/spool").resolve()
@@ -37,65 +34,20 @@ wildcard_constraints:
     variant="[A-Za-z0-9_-]+",
 
 
-def _discover(protocol):
-    """One protocol's recordings and subjects without elbow: the cohort's, or the folder's."""
-    if not SYNTHETIC:
-        return discover(RAW, protocol, options=IMPORT_OPTIONS)
-    cohort = CohortConfig.model_validate(config["data"]["synthetic"])
-    ids = subject_ids(cohort, protocol)
-    files = {
-        (s, k): f"{RAW}/{protocol}/{s}/{k}.csv" for s in ids for k in SESSIONS[protocol]
-    }
-    amputees = ids[cohort.subjects.get(protocol, 0) :]
-    return Discovered(
-        files=files, without_elbow={s: "synthetic amputee" for s in amputees}
-    )
-
-
-DISCOVERED = {p: _discover(p) for p in PROTOCOLS}
-for _p, _found in DISCOVERED.items() if not SYNTHETIC else ():
-    for _s, _why in _found.without_elbow.items():
-        logger.info(f"{_p} {_s}: no elbow angles ({_why}); treated as an amputee")
-
-
-def subjects(protocol):
-    return DISCOVERED[protocol].subjects()
-
-
-def sessions(protocol, subject):
-    return DISCOVERED[protocol].sessions(subject)
-
-
-def has_elbow(protocol, subject):
-    """Whether a subject's recordings carry elbow angles (amputees' do not)."""
-    return subject not in DISCOVERED[protocol].without_elbow
-
-
-def elbow_subjects(protocol):
-    return [s for s in subjects(protocol) if has_elbow(protocol, s)]
-
-
-for _study, _needed in (("study1", 1), ("study2", 2), ("study3", 1)):
-    _p = config[_study]["protocol"]
-    if _p in PROTOCOLS and len(elbow_subjects(_p)) < _needed:
-        raise ValueError(
-            f"{_study} runs on {_p} (data.protocols), which needs at least {_needed} "
-            f"subject(s) with elbow angles; {RAW}/{_p} has {elbow_subjects(_p)}"
-        )
+# Discovery: the cohort's recordings, or the folder's (synergy_elbow.dataset); it fails when
+# a study's protocol has too few subjects with elbow angles.
+DATASET = Dataset.of(config)
+for _note in DATASET.notes():
+    logger.info(_note)
+subjects = DATASET.subjects
+sessions = DATASET.sessions
+has_elbow = DATASET.has_elbow
+elbow_subjects = DATASET.elbow_subjects
 
 
 def required_columns(wildcards):
-    """The angle columns a recording must provide (its check step fails naming the file
-    and the column otherwise): the shoulder, the elbow for a subject with elbow data, and
-    the inputs of a study that runs on its protocol."""
-    columns = list(SHOULDER)
-    if has_elbow(wildcards.protocol, wildcards.subject):
-        columns += ELBOW
-    if config["study2"]["protocol"] == wildcards.protocol:
-        columns += config["study2"]["input_columns"]
-    if config["study3"]["protocol"] == wildcards.protocol:
-        columns += [c for cols in config["study3"]["inputs"].values() for c in cols]
-    return list(dict.fromkeys(columns))
+    """The angle columns a recording must provide (its check step fails otherwise)."""
+    return DATASET.required_columns(wildcards.protocol, wildcards.subject)
 
 
 def script_code(script):
@@ -122,22 +74,17 @@ DRL_SESSION = "s1"
 
 
 def raw_recording(wildcards):
-    """A recording and whichever sidecars it has (the cohort and the DRL rollout write both)."""
-    generated = SYNTHETIC or wildcards.subject == DRL_SUBJECT
-    root = DRL_RAW if wildcards.subject == DRL_SUBJECT else RAW
-    stem = f"{root}/{wildcards.protocol}/{wildcards.subject}/{wildcards.session}"
-    key = (wildcards.protocol, wildcards.subject, wildcards.session)
-    files = {
-        "recording": (
-            f"{stem}.csv"
-            if generated
-            else DISCOVERED[wildcards.protocol].files[key[1:]]
+    """A recording and whichever sidecars it has (the DRL rollout writes both)."""
+    if wildcards.subject != DRL_SUBJECT:
+        return DATASET.recording(
+            wildcards.protocol, wildcards.subject, wildcards.session
         )
+    stem = f"{DRL_RAW}/{wildcards.protocol}/{DRL_SUBJECT}/{wildcards.session}"
+    return {
+        "recording": f"{stem}.csv",
+        "events": f"{stem}.events.csv",
+        "meta": f"{stem}.json",
     }
-    for key, path in (("events", f"{stem}.events.csv"), ("meta", f"{stem}.json")):
-        if generated or os.path.exists(path):
-            files[key] = path
-    return files
 
 
 def subject_movements(wildcards):

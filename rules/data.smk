@@ -37,11 +37,11 @@ rule cohort_sanity:
             for k in sessions(p, s)
         ],
         meta=[
-            f"{RAW}/{p}/{s}/{k}.json"
+            meta
             for p in PROTOCOLS
             for s in elbow_subjects(p)
             for k in sessions(p, s)
-            if SYNTHETIC or os.path.exists(f"{RAW}/{p}/{s}/{k}.json")
+            if (meta := DATASET.recording(p, s, k).get("meta"))
         ],
         code=script_code("cohort_sanity.py"),
     output:
@@ -70,7 +70,7 @@ rule cohort_sanity:
         without_elbow={
             f"{p}/{s}": why
             for p in PROTOCOLS
-            for s, why in DISCOVERED[p].without_elbow.items()
+            for s, why in DATASET.without_elbow(p).items()
         },
     script:
         "../workflow_scripts/cohort_sanity.py"

@@ -14,6 +14,8 @@ ALLOWED = {
     # the config's schema includes the cohort's parameters (a pydantic model, no numpy)
     ("synergy_elbow.config", "synergy_elbow.cohort.params"),
     ("synergy_elbow.slices", "synergy_elbow.cohort.params"),
+    # the dataset knows the cohort's subjects and sessions before they are generated
+    ("synergy_elbow.dataset", "synergy_elbow.cohort.params"),
     # study 3 measures its models through the live path and checks their export
     ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.live"),
     ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.simulate"),
