@@ -54,7 +54,8 @@ def test_a_folder_is_discovered_with_its_sidecars_and_its_amputees(tmp_path):
     _write(raw, "P2", "S01", "s1", arm, meta={"fs_hz": 120.0})
     _write(raw, "P2", "S01", "s2", arm)
     _write(raw, "P2", "S02", "s1", arm)
-    _write(raw, "P2", "X09", "s1", [*SHOULDER, *HEAD])  # no elbow in any session
+    _write(raw, "P2", "S02", "s2", arm)
+    _write(raw, "P2", "X09", "s1", [*SHOULDER, *HEAD])  # no elbow in any session, no test
     config = validate_config(
         {"data": {"source": "folder", "folder": str(raw), "protocols": ["P2"]}}
     )
@@ -82,4 +83,26 @@ def test_a_study_without_enough_subjects_fails_naming_it_and_the_folder(tmp_path
         {"data": {"source": "folder", "folder": str(raw), "protocols": ["P2"]}}
     )
     with pytest.raises(ValueError, match=r"study2 runs on P2 .* at least 2 .*raw/P2 has \['S01'\]"):
+        Dataset.of(config)
+
+
+def test_a_subject_without_a_session_a_study_reads_fails_naming_it_and_the_key(tmp_path):
+    raw = tmp_path / "raw"
+    arm = [*SHOULDER, *ELBOW, *HEAD]
+    for subject in ("S01", "S02"):
+        _write(raw, "P2", subject, "s1", arm)
+    _write(raw, "P2", "S01", "s2", arm)
+    config = validate_config(
+        {"data": {"source": "folder", "folder": str(raw), "protocols": ["P2"]}}
+    )
+    with pytest.raises(
+        ValueError, match=r"raw/P2/S02: no session 's2' \(named by study2.test_session\)"
+    ):
+        Dataset.of(config)
+    _write(raw, "P2", "S02", "s2", arm)
+    assert Dataset.of(config).sessions("P2", "S02") == ["s1", "s2"]
+    config["preprocess"]["train_session"]["P2"] = "s3"
+    with pytest.raises(
+        ValueError, match=r"P2/S01: no session 's3' \(named by preprocess.train_sess"
+    ):
         Dataset.of(config)

@@ -214,10 +214,18 @@ def test_real_preprocess_run_and_replanning(folder):
     jobs, text = planned(folder)
     assert jobs == {"preprocess_recording": 1, "average_movements": 1}
     assert "subject=S01" not in text
-    # so does a new subject
+    # a new subject must have the sessions the studies read (study 2 tests on s2)
     _write_bvh(folder / "raw" / "P2" / "S03" / "s1.bvh", "S02", "s1")
+    failed = snakemake(folder, "-n", "preprocess", check=False)
+    assert failed.returncode != 0
+    assert (
+        "raw/P2/S03: no session 's2' (named by study2.test_session)"
+        in failed.stdout + failed.stderr
+    )
+    # with them it re-plans its own jobs only
+    _write_bvh(folder / "raw" / "P2" / "S03" / "s2.bvh", "S02", "s2")
     jobs, text = planned(folder)
-    assert jobs == {"preprocess_recording": 2, "average_movements": 2}
+    assert jobs == {"preprocess_recording": 3, "average_movements": 2}
     assert "subject=S01" not in text
 
 

@@ -101,6 +101,18 @@ class Dataset:
         columns += self.study_columns.get(protocol, [])
         return list(dict.fromkeys(columns))
 
+    def needed_sessions(self, config: Mapping[str, Any], protocol: str, subject: str) -> dict:
+        """The sessions a subject must have, each with the config key that names it: the
+        protocol's training session, and the test session of each study on the protocol
+        that uses the subject (studies 1 and 2 use only subjects with elbow angles)."""
+        needed = {config["preprocess"]["train_session"][protocol]: "preprocess.train_session"}
+        for study in STUDY_SUBJECTS:
+            session = config[study].get("test_session")
+            uses = study == "study3" or self.has_elbow(protocol, subject)
+            if config[study]["protocol"] == protocol and session and uses:
+                needed.setdefault(session, f"{study}.test_session")
+        return needed
+
     def _check_studies(self, config: Mapping[str, Any]) -> None:
         for study, needed in STUDY_SUBJECTS.items():
             protocol = config[study]["protocol"]
@@ -110,6 +122,16 @@ class Dataset:
                     f"{needed} subject(s) with elbow angles; {self.folder}/{protocol} has "
                     f"{self.elbow_subjects(protocol)}"
                 )
+        for protocol in self.protocols:
+            for subject in self.subjects(protocol):
+                have = self.sessions(protocol, subject)
+                for session, key in self.needed_sessions(config, protocol, subject).items():
+                    if session not in have:
+                        raise ValueError(
+                            f"{self.folder}/{protocol}/{subject}: no session {session!r} "
+                            f"(named by {key}); its sessions are {have}: add or rename the "
+                            f"recording, or set {key}"
+                        )
 
 
 def _cohort(folder: str, cohort: CohortConfig, protocol: str) -> Discovered:
