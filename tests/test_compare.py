@@ -100,3 +100,14 @@ def test_a_column_declared_as_text_compares_its_values_as_text(tmp_path, capsys)
     ]
     assert main([str(a), str(b), "--as-text", "inputs"]) == 1
     assert "3 tables, 2 identical, 1 differ" in capsys.readouterr().out
+
+
+def test_a_renamed_column_declared_as_text_is_read_as_text_under_its_new_name(tmp_path):
+    """``--renamed code=inputs --as-text inputs``: the before run's int ``code`` column is
+    the after run's text ``inputs``; its values must still match one for one."""
+    a = _run(tmp_path / "a", {"x.parquet": _table(code=[6, 2])})
+    b = _run(tmp_path / "b", {"x.parquet": _table(inputs=["6", "2"])})
+    assert compare_runs(a, b, renamed={"code": "inputs"}, as_text=["inputs"]) == (1, [])
+    c = _run(tmp_path / "c", {"x.parquet": _table(inputs=["6", "3"])})
+    (diff,) = compare_runs(a, c, renamed={"code": "inputs"}, as_text=["inputs"])[1]
+    assert "'2' before, '3' after" in diff.why

@@ -66,10 +66,9 @@ def compare_table(
     """Why two tables differ, or None when they are identical (wall time aside), read
     either with the columns ``renamed`` old -> new (where the after table has the new name
     and the before table has not) or as they are, a column ``added`` by the after run left
-    out in both readings, the before values of a column in ``as_text`` read as text where
-    the after run's are text and the before run's were not."""
+    out in both readings, the before values of a column in ``as_text`` (named as in the
+    reading) read as text where the after run's are text and the before run's were not."""
     a0, b0 = _comparable(before), _comparable(after)
-    a0 = _as_text(a0, b0, as_text)
     rename = {
         o: n
         for o, n in (renamed or {}).items()
@@ -77,6 +76,7 @@ def compare_table(
     }
     reasons = []
     for a in [a0.rename(columns=rename)] * bool(rename) + [a0]:
+        a = _as_text(a, b0, as_text)
         extra = [c for c in added if c in b0.columns and c not in a.columns]
         reasons.append(_compare_columns(a, b0.drop(columns=extra), ordered=not (rename or extra)))
         if reasons[-1] is None:
