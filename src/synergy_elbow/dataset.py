@@ -101,7 +101,9 @@ class Dataset:
         columns += self.study_columns.get(protocol, [])
         return list(dict.fromkeys(columns))
 
-    def needed_sessions(self, config: Mapping[str, Any], protocol: str, subject: str) -> dict:
+    def needed_sessions(
+        self, config: Mapping[str, Any], protocol: str, subject: str
+    ) -> dict[str, str]:
         """The sessions a subject must have, each with the config key that names it: the
         protocol's training session, and the test session of each study on the protocol
         that uses the subject (studies 1 and 2 use only subjects with elbow angles)."""
