@@ -8,7 +8,9 @@ Writes results/bench/sac.json with
   ``synergy_elbow.drl.sac.SacConfig()``) the environment steps/s of ``train_sac`` for the
   same number of steps, the extrapolated time of 200,000 steps, and the final policy's mean
   fingertip error on a one-repetition P2 rollout (8 targets, deterministic actions);
-  ``sb3_defaults_1thread`` (on request) separates the thread effect from the update effect.
+  ``sb3_defaults_1thread`` (on request) separates the thread effect from the update effect;
+  ``project_fused_adam``, ``project_bf16`` and ``project_fused_adam_bf16`` (on request) are
+  the project's config with a lever applied (``VARIANTS``), each with its CPU seconds.
 
 The load average before and after is recorded: the numbers are only comparable on a quiet
 machine.
@@ -24,6 +26,7 @@ import time
 from pathlib import Path
 
 import torch
+from common import cpu_model
 
 from synergy_elbow.drl.env import ReachArmEnv
 from synergy_elbow.drl.rollout import run_rollout
@@ -37,6 +40,40 @@ CONFIGS = {
     "project": SacConfig(),
 }
 DEFAULT_CONFIGS = ["sb3_defaults", "project"]
+
+
+def fused_adam(model) -> None:
+    """torch's fused CPU Adam for the actor, the critics and the entropy temperature (one
+    kernel for all of an optimiser's tensors; the same update rule as the per-tensor loop)."""
+    for owner, name in (
+        (model.actor, "optimizer"),
+        (model.critic, "optimizer"),
+        (model, "ent_coef_optimizer"),
+    ):
+        old = getattr(owner, name)
+        group = old.param_groups[0]
+        setattr(owner, name, torch.optim.Adam(group["params"], lr=group["lr"], fused=True))
+
+
+def bf16_updates(model) -> None:
+    """The gradient updates' forward passes under bf16 autocast (AMX where the CPU has it;
+    fp32 weights, Adam state and the collected rollouts)."""
+    train = model.train
+
+    def autocast_train(*args, **kwargs):
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            return train(*args, **kwargs)
+
+    model.train = autocast_train
+
+
+#: levers measured on the project's config (bench only: the workflow trains as ``project``)
+VARIANTS = {
+    "project_fused_adam": fused_adam,
+    "project_bf16": bf16_updates,
+    "project_fused_adam_bf16": lambda m: (fused_adam(m), bf16_updates(m)),
+}
+CONFIGS |= {name: SacConfig() for name in VARIANTS}
 
 
 def env_rate(n_steps: int) -> float:
@@ -56,8 +93,15 @@ def sac_run(name: str, cfg: SacConfig, n_steps: int) -> dict:
     # a short run must still learn: the warm-up is at most a quarter of it
     cfg = cfg.model_copy(update={"learning_starts": min(cfg.learning_starts, n_steps // 4)})
     start = time.perf_counter()
-    model, curve = train_sac(total_steps=n_steps, seed=SEED, sac_kwargs=cfg, progress=print)
-    seconds = time.perf_counter() - start
+    cpu = time.process_time()
+    model, curve = train_sac(
+        total_steps=n_steps,
+        seed=SEED,
+        sac_kwargs=cfg,
+        progress=print,
+        variant=VARIANTS.get(name),
+    )
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the evaluation is not timed; spare the shared cores
     result = run_rollout(model, repetitions=1, seed=SEED)
@@ -68,6 +112,7 @@ def sac_run(name: str, cfg: SacConfig, n_steps: int) -> dict:
         "sac": cfg.model_dump(),
         "steps": n_steps,
         "seconds": round(seconds, 2),
+        "cpu_s": round(cpu, 2),
         "steps_per_s": round(rate, 1),
         "projected_200k_min": round(200_000 / rate / 60, 1),
         "episodes": len(curve),
@@ -89,6 +134,7 @@ def main() -> None:
     load_before = os.getloadavg()
     report = {
         "machine": {
+            "cpu_model": cpu_model(),
             "platform": platform.platform(),
             "cpus": os.cpu_count(),
             "torch": torch.__version__,

@@ -8,6 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -173,3 +174,26 @@ def test_bench_sac_runs_as_a_tiny_subprocess(tmp_path):
     assert report["env"]["steps_per_s"] > 0
     assert [r["config"] for r in report["sac"]] == ["sb3_defaults", "project"]
     assert all(r["rollout_mean_error_m"] > 0 for r in report["sac"]) and "speedup" in report
+    # a lever: the project's config with fused Adam and bf16 updates, its CPU time recorded
+    args[-1] = str(out := tmp_path / "lever.json")
+    subprocess.run(
+        [sys.executable, str(script), *args, "--configs", "project_fused_adam_bf16"],
+        check=True,
+        capture_output=True,
+    )
+    (lever,) = json.loads(out.read_text())["sac"]
+    assert lever["config"] == "project_fused_adam_bf16" and lever["cpu_s"] > 0
+
+
+def test_a_variant_changes_the_model_before_it_learns():
+    seen = []
+
+    def variant(model):
+        seen.append(model.num_timesteps)
+        model.actor.optimizer = torch.optim.Adam(model.actor.parameters(), lr=1e-3, fused=True)
+
+    env = {"episode_targets": 1, "pause_s": 0.0, "lead_s": 0.0, "tail_s": 0.0}
+    sac = {"learning_starts": 8, "batch_size": 8, "net_arch": [8]}
+    model, _ = train_sac(env, total_steps=32, seed=0, sac_kwargs=sac, variant=variant)
+    assert seen == [0] and model.num_timesteps == 32
+    assert model.actor.optimizer.defaults["fused"] is True  # the learning used it

@@ -115,19 +115,24 @@ def train_sac(
     sac_kwargs: dict[str, Any] | SacConfig | None = None,
     checkpoint_dir: str | Path | None = None,
     progress: Progress | None = None,
+    variant: Callable[[SAC], None] | None = None,
 ) -> tuple[SAC, pd.DataFrame]:
     """Train SAC for ``total_steps`` environment steps; return the model and learning curve.
 
     ``sac_kwargs``: :class:`SacConfig` fields (project defaults otherwise). With
     ``checkpoint_dir``, checkpoints ``sac_<steps>_steps.zip`` every ``checkpoint_every``
     steps and the final policy ``sac_final.zip`` are written there. ``progress`` receives a
-    line (rate, ETA, last episode error) every ``progress_every`` steps.
+    line (rate, ETA, last episode error) every ``progress_every`` steps. ``variant`` may
+    change the model before it learns (``bench/bench_sac.py`` measures levers with it; the
+    workflow never passes one).
     """
     cfg = sac_kwargs if isinstance(sac_kwargs, SacConfig) else SacConfig(**(sac_kwargs or {}))
     threads = torch.get_num_threads()
     torch.set_num_threads(cfg.torch_threads)
     try:
         model = make_sac(env_kwargs or {}, cfg, seed=seed)
+        if variant is not None:
+            variant(model)
         curve = CurveCallback(total_steps, cfg.progress_every, progress)
         callbacks: list[BaseCallback] = [curve]
         if checkpoint_dir is not None:
