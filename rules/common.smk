@@ -35,7 +35,7 @@ wildcard_constraints:
 
 
 # Discovery: the cohort's recordings, or the folder's (synergy_elbow.dataset); it fails when
-# a study's protocol has too few subjects with elbow angles.
+# a study's protocol has too few subjects with elbow angles or a subject lacks a session.
 DATASET = Dataset.of(config)
 for _note in DATASET.notes():
     logger.info(_note)

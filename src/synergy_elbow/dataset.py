@@ -33,7 +33,7 @@ class Dataset:
     @classmethod
     def of(cls, config: Mapping[str, Any]) -> "Dataset":
         """The dataset of a validated config; fails when a study's protocol has too few
-        subjects with elbow angles."""
+        subjects with elbow angles, or a subject lacks a session the run reads."""
         data = config["data"]
         folder = data["folder"].rstrip("/")
         synthetic = data["source"] == "synthetic"
