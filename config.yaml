@@ -528,3 +528,7 @@ mlflow:
   experiment_prefix: "synergy-elbow"
   # log runs to MLflow (results on disk regardless)
   enabled: true
+# how jobs run (not what they compute)
+execution:
+  # a local run's jobs start in forks of one process that has imported their libraries (synergy_elbow.jobserver; a job's imports cost more CPU than most jobs' work); false = a fresh interpreter a job. Cluster jobs never use it
+  job_server: true

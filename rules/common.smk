@@ -7,7 +7,7 @@ from pathlib import Path
 
 from snakemake.logging import logger
 
-from synergy_elbow import tracking
+from synergy_elbow import jobserver, tracking
 from synergy_elbow.codedeps import import_closure
 from synergy_elbow.config import validate_config
 from synergy_elbow.dataset import Dataset

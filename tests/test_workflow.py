@@ -317,6 +317,17 @@ def test_exported_model_serves_the_amputee(ran):
     assert ens_meta["members"] == 3 and ensemble.members(window).shape == (1, 3, 2)
 
 
+def test_the_jobs_ran_in_the_job_server_and_it_stopped(ran):
+    """execution.job_server (the default): jobs after the server's start were forked by it,
+    each reported with its status, and the server stopped with the run."""
+    log = (ran / "results/logs/jobserver.log").read_text()
+    forked = re.findall(r"^\[.*\] jobserver \d+: (\w+) \(pid \d+\): exit (-?\d+)", log, re.M)
+    assert len(forked) >= sum(EXPECTED.values()) // 2, log[-2000:]
+    assert {code for _, code in forked} == {"0"}
+    assert {"train_study1", "preprocess_recording", "closed_loop_study3"} <= {r for r, _ in forked}
+    assert log.rstrip().endswith("stopped")
+
+
 def test_second_run_does_nothing(ran):
     assert planned(ran) == {}
 

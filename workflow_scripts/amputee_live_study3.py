@@ -1,5 +1,9 @@
 """Rule amputee_live_study3: the amputee's recordings through every export's live path."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import load_subject
 from synergy_elbow.studies.study3.live import amputee_live, live_rules, live_subject

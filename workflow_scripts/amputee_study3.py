@@ -1,5 +1,9 @@
 """Rule amputee_study3: the generic models on an amputee without elbow data (SPEC §8)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import amputee_validation, load_subject
 from synergy_elbow.studies.study3.figures import plot_amputee

@@ -1,5 +1,9 @@
 """Rule average_movements: time-normalised per-target averages and the [-1, 1] scaling."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.preprocess import subject_averages
 from synergy_elbow.slices import AverageMovementsSlice

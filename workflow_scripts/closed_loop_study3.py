@@ -1,5 +1,9 @@
 """Rule closed_loop_study3: one subject's closed-loop episodes in every condition."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import json
 from pathlib import Path
 

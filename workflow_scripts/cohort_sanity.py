@@ -1,5 +1,9 @@
 """Rule cohort_sanity: the cohort's reaching kinematics beside published human values."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.io import read_meta
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.sanity import (

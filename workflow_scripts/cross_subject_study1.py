@@ -1,5 +1,9 @@
 """Rule cross_subject_study1: every (test subject, model subject) pair (SPEC §6)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import logging
 
 from synergy_elbow.logs import configure_logging

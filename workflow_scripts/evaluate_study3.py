@@ -1,5 +1,9 @@
 """Rule evaluate_study3: every model on every able-bodied subject, fingertip tracking (SPEC §8)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.study3.evaluate import evaluate_all, load_subject

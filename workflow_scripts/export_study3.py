@@ -1,5 +1,9 @@
 """Rule export_study3: generic models (and the ensemble) to TorchScript for the service."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import pandas as pd
 
 from synergy_elbow.logs import configure_logging

@@ -1,5 +1,9 @@
 """Rule fit_synergies: per-subject PCA synergies of every variant, tables and figures."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.figures import plot_reconstruction, plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.slices import FitSynergiesSlice

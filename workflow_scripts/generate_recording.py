@@ -1,5 +1,9 @@
 """Rule generate_recording: one synthetic recording (CSV + events + metadata sidecars)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import logging
 
 from synergy_elbow.cohort import generate_recording

@@ -1,5 +1,9 @@
 """Rule generic_data_study3: generalised synergy space and the G / G-AVG data (SPEC §8-§9)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.figures import plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import generic_data, space_tables, split

@@ -1,5 +1,9 @@
 """Rule live_generic_data_study3: the G / G-AVG data with the live path's filtered inputs."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import generic_data, split
 from synergy_elbow.studies.study3.slices import GenericDataStudy3Slice

@@ -1,5 +1,9 @@
 """Rule live_movements_study3: a recording's movements with the inputs the live path sees."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.live import live_movements, live_rules, read_recording
 from synergy_elbow.studies.study3.slices import LiveMovementsStudy3Slice

@@ -1,5 +1,9 @@
 """Rule live_study3: every exported model through the live path, three cases (issue 11)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.live import live_evaluation, live_rules, live_subject
 from synergy_elbow.studies.study3.slices import LiveStudy3Slice

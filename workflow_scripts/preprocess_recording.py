@@ -1,5 +1,9 @@
 """Rule preprocess_recording: read (any format), check, low-pass filter and segment a recording."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import logging
 
 from synergy_elbow.logs import configure_logging

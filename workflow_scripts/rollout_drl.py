@@ -1,5 +1,9 @@
 """Rule rollout_drl: the trained policy over the P2 protocol, recorded as subject DRL."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import logging
 
 from stable_baselines3 import SAC

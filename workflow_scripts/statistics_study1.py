@@ -1,5 +1,9 @@
 """Rule statistics_study1: Tables 2.3-2.11, box plots, traces and the summary (SPEC §6)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study1.figures import plot_cross_subject, plot_traces
 from synergy_elbow.studies.study1.names import input_order, table_schemas

@@ -1,5 +1,9 @@
 """Rule statistics_study2: tables 3.x, figures 3.6-3.10 and the summary (SPEC §7)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import math
 
 from synergy_elbow.io import read_meta

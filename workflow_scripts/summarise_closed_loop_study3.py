@@ -1,5 +1,9 @@
 """Rule summarise_closed_loop_study3: the closed loop's tables, figures, animation, summary."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import json
 from pathlib import Path
 

@@ -1,5 +1,9 @@
 """Rule summarise_study3: Table 4.1, training cost, touches, the summary (SPEC §8)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import pandas as pd
 
 from synergy_elbow.logs import configure_logging

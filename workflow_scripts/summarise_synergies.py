@@ -1,5 +1,9 @@
 """Rule summarise_synergies: components kept and variance explained, one row per subject."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.slices import SummariseSynergiesSlice
 from synergy_elbow.synergy import summarise_subjects

@@ -1,5 +1,9 @@
 """Rule train_generic_study3: the G-Model or the G-Model-AVG, 3DOF and 6DOF (SPEC §8)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_from_tables
 from synergy_elbow.studies.study3.names import GENERIC

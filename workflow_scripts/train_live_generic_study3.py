@@ -1,5 +1,9 @@
 """Rule train_live_generic_study3: a generic model trained on the live path's inputs."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_from_tables
 from synergy_elbow.studies.study3.names import GENERIC

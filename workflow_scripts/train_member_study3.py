@@ -1,5 +1,9 @@
 """Rule train_member_study3: one more member of the ensemble export, its own seed."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_from_tables
 from synergy_elbow.studies.study3.names import GENERIC

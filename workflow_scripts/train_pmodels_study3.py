@@ -1,5 +1,9 @@
 """Rule train_pmodels_study3: one subject's P-Models, 3DOF and 6DOF (SPEC §8)."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_tables, split, subject_space
 from synergy_elbow.studies.study3.slices import TrainPmodelsStudy3Slice

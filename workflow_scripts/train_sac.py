@@ -1,5 +1,9 @@
 """Rule train_sac: SAC on the reaching arm (SPEC §7), checkpoints and the learning curve."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import logging
 import os
 from pathlib import Path

@@ -1,5 +1,9 @@
 """Rule train_study1: one subject's 36 LSTM models (SPEC §6), scored on dataset 2."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 from pathlib import Path
 
 from synergy_elbow.logs import configure_logging

@@ -1,5 +1,9 @@
 """Rule train_study2: one CNN-LSTM of study 2 (SPEC §7), scored on whom it is tested on."""
 
+from synergy_elbow.jobserver import hand_over
+
+hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+
 import logging
 
 from synergy_elbow.logs import configure_logging

@@ -682,6 +682,15 @@ class MlflowConfig(_Strict):
     enabled: bool = Field(True, description="log runs to MLflow (results on disk regardless)")
 
 
+class ExecutionConfig(_Strict):
+    job_server: bool = Field(
+        True,
+        description="a local run's jobs start in forks of one process that has imported "
+        "their libraries (synergy_elbow.jobserver; a job's imports cost more CPU than most "
+        "jobs' work); false = a fresh interpreter a job. Cluster jobs never use it",
+    )
+
+
 class Config(_Strict):
     seed: int = Field(20230401, ge=0, description="the one seed behind every random choice")
     data: DataConfig = Field(default_factory=DataConfig, description="input data")
@@ -693,6 +702,9 @@ class Config(_Strict):
     study2: Study2Config = Field(default_factory=Study2Config, description="SPEC §7")
     study3: Study3Config = Field(default_factory=Study3Config, description="SPEC §8")
     mlflow: MlflowConfig = Field(default_factory=MlflowConfig, description="tracking")
+    execution: ExecutionConfig = Field(
+        default_factory=ExecutionConfig, description="how jobs run (not what they compute)"
+    )
 
     @model_validator(mode="after")
     def _studies_have_subjects(self) -> "Config":

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from synergy_elbow import jobserver
+
 log = logging.getLogger(__name__)
 
 ENV_URI = "MLFLOW_TRACKING_URI"
@@ -161,7 +163,10 @@ class ChildRun:
 
 def process_start_ms() -> int:
     """When this process (the job) started, in ms since the epoch: from ``/proc`` on Linux,
-    else when this module was imported."""
+    else when this module was imported. A job run by the job server started when its
+    script's process did (``jobserver.CLIENT``), not when the server forked it."""
+    if "start_ms" in jobserver.CLIENT:
+        return int(jobserver.CLIENT["start_ms"])
     try:
         with open("/proc/self/stat") as fh:
             ticks = int(fh.read().rsplit(")", 1)[1].split()[19])  # field 22, starttime
@@ -471,6 +476,7 @@ def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
     import json
 
     times = os.times()
+    handed = jobserver.CLIENT.get("cpu_s", 0.0)  # the script's own process, before the fork
     stats = {
         "rule": smk.rule,
         "wildcards": {k: str(v) for k, v in smk.wildcards.items()},
@@ -480,8 +486,9 @@ def _write_job_stats(smk: Any, main_ms: int, status: str) -> None:
         "start_ms": process_start_ms(),
         "main_ms": main_ms,
         "end_ms": int(time.time() * 1000),
-        "cpu_s": times.user + times.system + times.children_user + times.children_system,
-        "cpu_before_main_s": _CPU_AT_MAIN[0],
+        "cpu_s": times.user + times.system + times.children_user + times.children_system + handed,
+        "cpu_before_main_s": _CPU_AT_MAIN[0] + handed,
+        "job_server": "cpu_s" in jobserver.CLIENT,
         "status": status,
     }
     trainer = sys.modules.get("synergy_elbow.train")

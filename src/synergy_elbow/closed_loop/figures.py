@@ -4,14 +4,11 @@ import logging
 import os
 from collections.abc import Sequence
 
-# MuJoCo picks its GL backend when first imported: headless EGL unless the user chose one
-os.environ.setdefault("MUJOCO_GL", "egl")
+import numpy as np
+import pandas as pd
 
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User  # noqa: E402
-from synergy_elbow.drl.arm import JOINTS  # noqa: E402
+from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User
+from synergy_elbow.drl.arm import JOINTS
 
 log = logging.getLogger(__name__)
 FIXED = ("intact", "locked")

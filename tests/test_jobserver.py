@@ -1,0 +1,167 @@
+"""The job server (synergy_elbow.jobserver): a handed-over script behaves as in its own
+interpreter (streams, folder, environment, status, signals), and whatever the server cannot
+honour runs in the script's own process."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from synergy_elbow import jobserver
+
+pytestmark = pytest.mark.skipif(
+    not hasattr(__import__("socket"), "send_fds"), reason="needs Unix sockets with fd passing"
+)
+
+# A rule script as Snakemake runs it: hand_over first, then the work. It reports where it
+# ran and what it saw, writes to both streams and exits as its environment says.
+SCRIPT = """
+import os, sys
+from synergy_elbow.jobserver import hand_over
+
+class Smk:
+    rule = "probe"
+
+hand_over(Smk())
+import json
+from synergy_elbow import tracking
+print(json.dumps({
+    "ppid": os.getppid(), "cwd": os.getcwd(), "argv": sys.argv, "name": __name__,
+    "x": os.environ.get("PROBE_X"), "file": __file__, "start_ms": tracking.process_start_ms(),
+}))
+print("to stderr", file=sys.stderr)
+if os.environ.get("PROBE_SLEEP"):
+    open(os.environ["PROBE_SLEEP"], "w").close()
+    import time
+    time.sleep(60)
+if os.environ.get("PROBE_RAISE"):
+    raise RuntimeError("probe failed")
+sys.exit(int(os.environ.get("PROBE_CODE", "0")))
+"""
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """A job server preloading what the probe imports (the scripts folder holds it)."""
+    folder = tmp_path_factory.mktemp("jobserver")
+    scripts = folder / "scripts"
+    scripts.mkdir()
+    (scripts / "probe.py").write_text(SCRIPT)
+    log = folder / "jobserver.log"
+    saved = os.environ.get(jobserver.ENV)
+    path = jobserver.start(scripts, log)
+    assert path is not None
+    deadline = time.monotonic() + 120
+    while not os.path.exists(path):
+        assert time.monotonic() < deadline, log.read_text()
+        time.sleep(0.2)
+    process = jobserver._PROCESS[0][0]
+    yield {"path": path, "pid": process.pid, "script": scripts / "probe.py", "log": log}
+    assert jobserver.stop() == 0
+    assert not os.path.exists(path)
+    assert jobserver.ENV not in os.environ
+    if saved is not None:
+        os.environ[jobserver.ENV] = saved
+
+
+def run_probe(server, tmp_path, **env):
+    environment = dict(os.environ, PROBE_X="x-value", **{jobserver.ENV: server["path"]})
+    environment.update(env)
+    for var in jobserver.THREAD_VARS:  # as Snakemake sets them for a one-thread job
+        environment.setdefault(var, "1")
+    return subprocess.run(
+        [sys.executable, str(server["script"]), "an-arg"],
+        cwd=tmp_path,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_a_handed_over_script_runs_in_the_server_as_in_its_own_process(server, tmp_path):
+    before_ms = time.time() * 1000
+    done = run_probe(server, tmp_path)
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout)
+    assert seen["ppid"] == server["pid"]  # forked by the server
+    assert seen["cwd"] == str(tmp_path)
+    assert seen["argv"] == [str(server["script"]), "an-arg"]
+    assert seen["name"] == "__main__"
+    assert seen["x"] == "x-value"
+    assert seen["file"] == str(server["script"])
+    # the job's start is its script's process's, not the fork's
+    assert before_ms - 1000 <= seen["start_ms"] <= time.time() * 1000
+    assert done.stderr.strip() == "to stderr"
+
+
+def test_exit_status_and_errors_come_back(server, tmp_path):
+    assert run_probe(server, tmp_path, PROBE_CODE="3").returncode == 3
+    failed = run_probe(server, tmp_path, PROBE_RAISE="1")
+    assert failed.returncode == 1
+    assert "RuntimeError: probe failed" in failed.stderr
+    assert json.loads(failed.stdout.splitlines()[0])["ppid"] == server["pid"]
+
+
+def test_a_signal_to_the_script_reaches_the_job(server, tmp_path):
+    flag = tmp_path / "running"
+    environment = dict(os.environ, PROBE_SLEEP=str(flag), **{jobserver.ENV: server["path"]})
+    environment.update(dict.fromkeys(jobserver.THREAD_VARS, "1"))
+    probe = subprocess.Popen(
+        [sys.executable, str(server["script"])],
+        cwd=tmp_path,
+        env=environment,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not flag.exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    child = json.loads(probe.stdout.readline())
+    probe.send_signal(signal.SIGTERM)
+    assert probe.wait(30) == -signal.SIGTERM
+    assert child["ppid"] == server["pid"]
+
+
+def test_a_killed_script_process_takes_its_job_with_it(server, tmp_path):
+    flag = tmp_path / "running"
+    environment = dict(os.environ, PROBE_SLEEP=str(flag), **{jobserver.ENV: server["path"]})
+    environment.update(dict.fromkeys(jobserver.THREAD_VARS, "1"))
+    probe = subprocess.Popen(
+        [sys.executable, str(server["script"])], cwd=tmp_path, env=environment,
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not flag.exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    probe.kill()  # SIGKILL: nothing is passed on; the server sees the connection close
+    probe.wait()
+    log = server["log"]
+    deadline = time.monotonic() + 30
+    while "its script's process has gone" not in log.read_text():
+        assert time.monotonic() < deadline, log.read_text()
+        time.sleep(0.1)
+
+
+def test_what_a_fork_cannot_honour_runs_in_its_own_process(server, tmp_path):
+    two_threads = run_probe(server, tmp_path, OMP_NUM_THREADS="2")
+    assert two_threads.returncode == 0, two_threads.stderr
+    assert json.loads(two_threads.stdout)["ppid"] != server["pid"]
+    assert "OMP_NUM_THREADS differ" in server["log"].read_text()
+    gone = run_probe(server, tmp_path, **{jobserver.ENV: str(tmp_path / "no-socket")})
+    assert gone.returncode == 0, gone.stderr
+    assert json.loads(gone.stdout)["ppid"] != server["pid"]
+
+
+def test_the_preload_list_holds_the_rule_scripts_imports():
+    modules = jobserver.preload_modules(Path(__file__).parents[1] / "workflow_scripts")
+    assert {"torch", "pandas", "synergy_elbow.tracking", "synergy_elbow.cohort"} <= set(modules)
+    assert jobserver.__name__ not in modules
