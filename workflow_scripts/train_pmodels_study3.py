@@ -2,7 +2,8 @@
 
 from synergy_elbow.jobserver import hand_over
 
-hand_over(snakemake)  # noqa: F821  (Snakemake's): run in the warm job server, if up
+if __name__ == "__main__":  # run by Snakemake: in the warm job server, if one is up
+    hand_over(snakemake)  # noqa: F821
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.data import space_tables, split, subject_space
