@@ -31,8 +31,9 @@ hand_over(Smk())
 import json
 from synergy_elbow import tracking
 print(json.dumps({
-    "ppid": os.getppid(), "cwd": os.getcwd(), "argv": sys.argv, "name": __name__,
-    "x": os.environ.get("PROBE_X"), "file": __file__, "start_ms": tracking.process_start_ms(),
+    "pid": os.getpid(), "ppid": os.getppid(), "cwd": os.getcwd(), "argv": sys.argv,
+    "name": __name__, "x": os.environ.get("PROBE_X"), "file": __file__,
+    "start_ms": tracking.process_start_ms(),
 }))
 print("to stderr", file=sys.stderr)
 if os.environ.get("PROBE_SLEEP"):
@@ -148,6 +149,47 @@ def test_a_killed_script_process_takes_its_job_with_it(server, tmp_path):
     deadline = time.monotonic() + 30
     while "its script's process has gone" not in log.read_text():
         assert time.monotonic() < deadline, log.read_text()
+        time.sleep(0.1)
+
+
+def gone(pid: int) -> bool:
+    """No such process, or only its zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
+def test_a_lost_server_fails_its_jobs_and_stops_them(tmp_path):
+    path = str(tmp_path / "socket")
+    env = dict(os.environ, **dict.fromkeys(jobserver.THREAD_VARS, "1"))
+    own = subprocess.Popen(
+        [sys.executable, "-c", jobserver._ENTRY, path, "synergy_elbow.tracking"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not os.path.exists(path):
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    flag = tmp_path / "running"
+    script = tmp_path / "probe.py"
+    script.write_text(SCRIPT)
+    probe = subprocess.Popen(
+        [sys.executable, str(script)], cwd=tmp_path,
+        env=dict(env, PROBE_SLEEP=str(flag), **{jobserver.ENV: path}),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    while not flag.exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    child = json.loads(probe.stdout.readline())
+    assert child["ppid"] == own.pid
+    own.kill()
+    own.wait()
+    assert probe.wait(30) == 1
+    assert "lost while running this probe job" in probe.stderr.read()
+    while not gone(child["pid"]):  # killed with the server (and by the waiting process)
+        assert time.monotonic() < deadline + 30
         time.sleep(0.1)
 
 

@@ -157,6 +157,8 @@ def _run_remotely(path: str, rule: str) -> int | None:
         line = reader.readline()  # blocks until the child ends
         return int(json.loads(line)["exit"])
     except (OSError, ValueError, KeyError):
+        with contextlib.suppress(OSError):
+            os.kill(child, signal.SIGKILL)  # no job may write on after its status is given
         print(
             f"synergy-elbow job server ({path}): lost while running this {rule} job "
             f"(pid {child}); see results/logs/jobserver.log",
@@ -196,19 +198,23 @@ def start(scripts: Path, log: Path) -> str | None:
 
     if os.name != "posix" or not hasattr(socket, "send_fds") or _PROCESS:
         return None
-    folder = tempfile.mkdtemp(prefix="synergy-elbow-jobs-")  # short: a socket path < 108 B
-    path = os.path.join(folder, "socket")
     env = dict(os.environ, **dict.fromkeys(THREAD_VARS, "1"))
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "ab") as out:
-        process = subprocess.Popen(
-            [sys.executable, "-c", _ENTRY, path, *preload_modules(scripts)],
-            env=env,
-            stdin=subprocess.DEVNULL,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # a terminal's Ctrl-C reaches it through the jobs only
-        )
+    try:
+        folder = tempfile.mkdtemp(prefix="synergy-elbow-jobs-")  # short: a socket path < 108 B
+        path = os.path.join(folder, "socket")
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with open(log, "ab") as out:
+            process = subprocess.Popen(
+                [sys.executable, "-c", _ENTRY, path, *preload_modules(scripts)],
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,  # a terminal's Ctrl-C reaches it through the jobs only
+            )
+    except (OSError, SyntaxError) as err:
+        print(f"synergy-elbow: no job server ({err}); jobs start their own", file=sys.stderr)
+        return None
     _PROCESS.append((process, folder))
     os.environ[ENV] = path
     return path
@@ -262,6 +268,16 @@ def _exit_code(code: Any) -> int:
     return 1
 
 
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this child if the server dies (its waiting script's process
+    then reports the job failed, so the job must not write on)."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+
+
 def _run_child(request: dict[str, Any], fds: list[int], effects: dict[str, str]) -> None:
     """In the forked child: become the script's process and run it; never returns."""
     import atexit
@@ -271,6 +287,7 @@ def _run_child(request: dict[str, Any], fds: list[int], effects: dict[str, str])
 
     code = 1
     try:
+        _die_with_parent()
         for fd, target in zip(fds, (0, 1, 2), strict=True):
             os.dup2(fd, target)
             os.close(fd)
