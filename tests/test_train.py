@@ -201,6 +201,26 @@ def test_auto_precision_is_bf16_only_where_the_cpu_has_amx(tmp_path, monkeypatch
         train.resolve_precision("fp16")
 
 
+def test_explicit_bf16_on_a_cpu_without_it_is_a_clear_error(tmp_path, monkeypatch):
+    from synergy_elbow import train
+
+    for flags, ok in (("fpu avx2", False), ("avx2 avx512f avx512_bf16", True), ("amx_bf16", True)):
+        info = tmp_path / "cpuinfo"
+        info.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
+        real = train.cpu_has_bf16
+        monkeypatch.setattr(train, "cpu_has_bf16", lambda info=info, real=real: real(str(info)))
+        if ok:
+            assert train.resolve_precision("bf16") == "bf16"
+        else:
+            with pytest.raises(ValueError, match="needs a CPU with native bf16"):
+                train.resolve_precision("bf16")
+        monkeypatch.undo()
+
+
+@pytest.mark.skipif(
+    not __import__("synergy_elbow.train").train.cpu_has_bf16(),
+    reason="bf16 training needs a CPU with native bf16 (avx512_bf16 or amx_bf16)",
+)
 @pytest.mark.parametrize("kind", ["lstm", "cnn_lstm"])
 def test_bf16_training_learns_as_well_as_fp32(kind):
     rng = np.random.default_rng(1)

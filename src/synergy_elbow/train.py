@@ -242,13 +242,25 @@ def _split(
 _ANNOUNCED: set[str] = set()
 
 
-def cpu_has_amx(cpuinfo: str = "/proc/cpuinfo") -> bool:
-    """Whether this CPU has AMX bf16 tiles (Linux ``/proc/cpuinfo`` flags; else False)."""
+def _cpu_flags(cpuinfo: str) -> set[str]:
+    """The first CPU's flags in Linux ``/proc/cpuinfo`` (empty elsewhere)."""
     try:
         with open(cpuinfo) as fh:
-            return any(line.startswith("flags") and "amx_bf16" in line.split() for line in fh)
+            return next((set(line.split()) for line in fh if line.startswith("flags")), set())
     except OSError:
-        return False
+        return set()
+
+
+def cpu_has_amx(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether this CPU has AMX bf16 tiles (Linux ``/proc/cpuinfo`` flags; else False)."""
+    return "amx_bf16" in _cpu_flags(cpuinfo)
+
+
+def cpu_has_bf16(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether this CPU computes in bf16 natively (AVX-512 BF16 or AMX). Without it torch's
+    CPU LSTM cannot run under bf16 autocast at all (oneDNN: "could not create a primitive
+    descriptor for the LSTM forward propagation primitive", seen on an AVX2 AMD EPYC)."""
+    return bool({"avx512_bf16", "amx_bf16"} & _cpu_flags(cpuinfo))
 
 
 def resolve_precision(precision: str) -> str:
@@ -261,6 +273,12 @@ def resolve_precision(precision: str) -> str:
         return "bf16" if cpu_has_amx() else "fp32"
     if precision not in ("fp32", "bf16"):
         raise ValueError(f"precision must be auto, fp32 or bf16, got {precision!r}")
+    if precision == "bf16" and not cpu_has_bf16():
+        raise ValueError(
+            "training.precision: bf16 needs a CPU with native bf16 (avx512_bf16 or amx_bf16 "
+            "in /proc/cpuinfo), and this one has neither: torch's LSTM cannot train in bf16 "
+            "here. Use auto (bf16 where the CPU has AMX, else fp32) or fp32"
+        )
     return precision
 
 
