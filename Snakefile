@@ -28,11 +28,14 @@ include: "rules/closed_loop.smk"
 # Jobs spool their MLflow runs (an MLflow import costs a job more CPU than most jobs' own
 # work); this process logs them, in the background while jobs run and the rest at the end.
 # A local run's jobs start in forks of one warm process (synergy_elbow.jobserver), which
-# spares each job its imports; it is stopped (and its CPU counted) at the end.
+# spares each job its imports; it is stopped (and its CPU counted) at the end. A local run
+# also plans only when a job ends (no rate limiter, whose timers pile up: drop_rate_limit).
 onstart:
     tracking.init_store()
     tracking.flush_spool()
     tracking.start_flushing()
+    if workflow.local_exec:
+        jobserver.drop_rate_limit(workflow)
     if config["execution"]["job_server"] and workflow.local_exec:
         jobserver.start(
             ROOT / "workflow_scripts", Path("results/logs/jobserver.log")

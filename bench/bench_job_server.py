@@ -16,6 +16,13 @@ only ever adds.
 The server's own start (its imports, once a run) is reported beside them. The per-rule job
 counts of the default config (a dry run) weigh the scripts into a whole run's fixed cost.
 Writes ``results/bench/job_server.json`` with the CPU model.
+
+``--stages`` measures it in the workflow instead: the default config's data, preprocessing
+and synergy stages (148 jobs, where the fixed cost is most of the work) in two fresh folders
+at once, one per core (``--cores 1`` each), one with ``execution.job_server: false``; wall
+and CPU of each whole ``snakemake`` process (``wait4``: its jobs and the server included),
+and ``synergy_elbow.compare`` over the two folders' tables. Writes
+``results/bench/job_server_stages.json``.
 """
 
 from __future__ import annotations
@@ -97,12 +104,80 @@ def default_job_counts() -> dict[str, int]:
     return {k: int(v) for k, v in re.findall(r"^(\w+)\s+(\d+)$", table, re.M) if k != "job"}
 
 
+STAGE_TARGETS = (
+    *(f"results/synergies/{protocol}/summary.md" for protocol in ("P1", "P2", "P3")),
+    "results/data/sanity/metrics.parquet",
+)
+
+
+def stages_side_by_side(out: Path) -> dict:
+    """The data-to-synergies stages with and without the job server, one per core."""
+    import yaml
+
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    result: dict = {"cpu_model": cpu_model(), "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    with tempfile.TemporaryDirectory(prefix="bench_job_server_stages.") as tmp:
+        running = {}
+        for side, on in (("fresh", False), ("job_server", True)):
+            folder = Path(tmp) / side
+            folder.mkdir()
+            (folder / "config.yaml").write_text(
+                yaml.safe_dump({**config, "execution": {"job_server": on}})
+            )
+            env = dict(os.environ, SYNERGY_ELBOW_JOBSTATS=str(folder / "jobstats"))
+            env.pop(jobserver.ENV, None)
+            cmd = [
+                SNAKEMAKE, *STAGE_TARGETS, "-s", str(ROOT / "Snakefile"), "-d", str(folder),
+                "--cores", "1", "--workflow-profile", str(ROOT / "profiles" / "default"),
+                "--configfile", str(folder / "config.yaml"),
+            ]  # fmt: skip
+            log = open(folder / "snakemake.log", "w")  # noqa: SIM115  closed below
+            process = subprocess.Popen(
+                cmd, cwd=folder, env=env, stdout=log, stderr=subprocess.STDOUT
+            )
+            running[side] = (process, time.perf_counter(), log, folder)
+        for side, (process, began, log, folder) in running.items():
+            _, status, usage = os.wait4(process.pid, 0)
+            process.returncode = os.waitstatus_to_exitcode(status)
+            log.close()
+            jobs = [json.loads(p.read_text()) for p in (folder / "jobstats").glob("*.json")]
+            result[side] = {
+                "rc": process.returncode,
+                "wall_s": round(time.perf_counter() - began, 1),
+                "cpu_s": round(usage.ru_utime + usage.ru_stime, 1),
+                "jobs": len(jobs),
+                "jobs_cpu_s": round(sum(j["cpu_s"] for j in jobs), 1),
+                "mean_cpu_before_main_s": round(
+                    sum(j["cpu_before_main_s"] for j in jobs) / max(len(jobs), 1), 3
+                ),
+                "jobs_in_the_server": sum(bool(j.get("job_server")) for j in jobs),
+            }
+        compared = subprocess.run(
+            [sys.executable, "-m", "synergy_elbow.compare", str(Path(tmp) / "fresh"),
+             str(Path(tmp) / "job_server")], capture_output=True, text=True,
+        )  # fmt: skip
+    result["compare"] = compared.stdout.strip().splitlines()[-1] if compared.stdout else ""
+    result["tables_identical"] = compared.returncode == 0
+    for key in ("wall_s", "cpu_s"):
+        result[f"{key.removesuffix('_s')}_ratio"] = round(
+            result["job_server"][key] / result["fresh"][key], 3
+        )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--scripts", nargs="*", help="only these rule scripts (default: all)")
     parser.add_argument("--out", type=Path, default=ROOT / "results/bench/job_server.json")
+    parser.add_argument("--stages", action="store_true", help="the workflow's first stages")
     args = parser.parse_args()
+    if args.stages:
+        stages_side_by_side(args.out.with_name("job_server_stages.json"))
+        return
 
     counts = default_job_counts()
     scripts = sorted((ROOT / "workflow_scripts").glob("*.py"))

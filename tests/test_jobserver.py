@@ -207,3 +207,50 @@ def test_the_preload_list_holds_the_rule_scripts_imports():
     modules = jobserver.preload_modules(Path(__file__).parents[1] / "workflow_scripts")
     assert {"torch", "pandas", "synergy_elbow.tracking", "synergy_elbow.cohort"} <= set(modules)
     assert jobserver.__name__ not in modules
+
+
+TIMER_SNAKEFILE = """
+import threading
+from synergy_elbow import jobserver
+
+onstart:
+    if config.get("drop"):
+        assert jobserver.drop_rate_limit(workflow)
+
+
+onsuccess:
+    timers = sum(isinstance(t, threading.Timer) for t in threading.enumerate())
+    with open("timers.txt", "w") as fh:
+        fh.write(str(timers))
+
+
+rule all:
+    input:
+        expand("out/{i}.txt", i=range(24)),
+
+
+rule one:
+    output:
+        "out/{i}.txt",
+    shell:
+        "sleep 0.1; touch {output}"
+"""
+
+
+@pytest.mark.parametrize("drop", [False, True])
+def test_a_local_run_without_the_rate_limiter_leaves_no_replanning_timers(tmp_path, drop):
+    """Snakemake's limiter leaves one more live re-planning timer per finished job (the
+    reason for drop_rate_limit); without it none is left and every job still runs."""
+    (tmp_path / "Snakefile").write_text(TIMER_SNAKEFILE)
+    done = subprocess.run(
+        [str(Path(sys.executable).parent / "snakemake"), "--cores", "2",
+         "--max-jobs-per-timespan", "100/30s", "--config", f"drop={int(drop)}"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert len(list((tmp_path / "out").glob("*.txt"))) == 24
+    timers = int((tmp_path / "timers.txt").read_text())
+    if drop:
+        assert timers == 0
+    else:
+        assert timers >= 20  # one a finished job, still waiting out their 30 s

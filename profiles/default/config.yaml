@@ -5,8 +5,7 @@ max-checksum-file-size: 1GB
 printshellcmds: true
 keep-going: true
 # Snakemake re-plans every <timespan> while jobs run (and whenever one ends); each pass
-# stats the inputs of every waiting job, about 0.2 s of CPU here. Its default, 100/1s,
-# cost the default run about 18 % of a core (py-spy on the workflow's process); 10 s
-# between passes keeps job starts immediate (a job's end triggers a pass) and costs at
-# most 10 s at the end of a run (the timer must run out).
+# stats the inputs of every waiting job. A local run drops the limiter in the Snakefile's
+# onstart (synergy_elbow.jobserver.drop_rate_limit: its timers pile up, one per finished
+# job), so this applies where that does not: a cluster run, or a Snakefile without it.
 max-jobs-per-timespan: "100/10s"

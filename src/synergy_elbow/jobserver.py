@@ -240,6 +240,25 @@ def stop(timeout_s: float = 60.0) -> int | None:
     return code
 
 
+def drop_rate_limit(workflow: Any) -> bool:
+    """A local run plans only when a job ends: no job-rate limiter (Snakefile ``onstart``).
+
+    Snakemake 9.27's scheduler starts a ``max-jobs-per-timespan`` timer at the end of every
+    planning pass, and the pass each timer triggers starts another, so every pass a job's
+    end triggers leaves one more timer running for good: after k jobs, k timers, k passes
+    per timespan, each stat-ing every waiting job's inputs. The default run's ``snakemake``
+    process had 196 threads after 187 jobs and had used 12 min of CPU (AMD EPYC, 2026-12-21,
+    docs/performance.md). A local run has nothing to rate-limit; a job's end still starts a
+    pass at once. Returns whether a limiter was dropped."""
+    scheduler = getattr(workflow, "scheduler", None)
+    if scheduler is None or not hasattr(scheduler, "job_rate_limiter"):
+        print("synergy-elbow: Snakemake's scheduler has no job_rate_limiter", file=sys.stderr)
+        return False
+    dropped = scheduler.job_rate_limiter is not None
+    scheduler.job_rate_limiter = None
+    return dropped
+
+
 # -- the server -------------------------------------------------------------------------------
 
 
