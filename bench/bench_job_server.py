@@ -18,11 +18,14 @@ counts of the default config (a dry run) weigh the scripts into a whole run's fi
 Writes ``results/bench/job_server.json`` with the CPU model.
 
 ``--stages`` measures it in the workflow instead: the default config's data, preprocessing
-and synergy stages (148 jobs, where the fixed cost is most of the work) in two fresh folders
-at once, one per core (``--cores 1`` each), one with ``execution.job_server: false``; wall
-and CPU of each whole ``snakemake`` process (``wait4``: its jobs and the server included),
-and ``synergy_elbow.compare`` over the two folders' tables. Writes
-``results/bench/job_server_stages.json``.
+and synergy stages (148 jobs, where the fixed cost is most of the work) in fresh folders at
+once, ``--cores 1`` each: this tree with ``execution.job_server: false`` and with the
+server, and with ``--rev COMMIT`` that commit's tree too (its ``src`` first on the path);
+wall and CPU of each whole ``snakemake`` process (``wait4``: its jobs and the server
+included), and ``synergy_elbow.compare`` of each folder's tables against the first's. The
+sides share the machine (three processes on two cores with ``--rev``): compare their CPU;
+a side's wall is its own but stretched by the others while they run.
+Writes ``results/bench/job_server_stages.json``.
 """
 
 from __future__ import annotations
@@ -110,25 +113,34 @@ STAGE_TARGETS = (
 )
 
 
-def stages_side_by_side(out: Path) -> dict:
-    """The data-to-synergies stages with and without the job server, one per core."""
+def stages_side_by_side(out: Path, rev: str | None) -> dict:
+    """The data-to-synergies stages with and without the job server (and on ``rev``), at
+    once, one core each."""
     import yaml
+    from bench_full import copy_tree
 
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
     result: dict = {"cpu_model": cpu_model(), "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
     with tempfile.TemporaryDirectory(prefix="bench_job_server_stages.") as tmp:
+        sides: dict[str, tuple[Path, dict]] = {}
+        if rev:
+            tree = Path(tmp) / "rev-tree"
+            result["rev"] = copy_tree(tree, rev)
+            sides["rev"] = (tree, yaml.safe_load((tree / "config.yaml").read_text()))
+        sides["fresh"] = (ROOT, {**config, "execution": {"job_server": False}})
+        sides["job_server"] = (ROOT, {**config, "execution": {"job_server": True}})
         running = {}
-        for side, on in (("fresh", False), ("job_server", True)):
+        for side, (tree, side_config) in sides.items():
             folder = Path(tmp) / side
             folder.mkdir()
-            (folder / "config.yaml").write_text(
-                yaml.safe_dump({**config, "execution": {"job_server": on}})
-            )
+            (folder / "config.yaml").write_text(yaml.safe_dump(side_config))
             env = dict(os.environ, SYNERGY_ELBOW_JOBSTATS=str(folder / "jobstats"))
             env.pop(jobserver.ENV, None)
+            if tree != ROOT:
+                env["PYTHONPATH"] = str(tree / "src")
             cmd = [
-                SNAKEMAKE, *STAGE_TARGETS, "-s", str(ROOT / "Snakefile"), "-d", str(folder),
-                "--cores", "1", "--workflow-profile", str(ROOT / "profiles" / "default"),
+                SNAKEMAKE, *STAGE_TARGETS, "-s", str(tree / "Snakefile"), "-d", str(folder),
+                "--cores", "1", "--workflow-profile", str(tree / "profiles" / "default"),
                 "--configfile", str(folder / "config.yaml"),
             ]  # fmt: skip
             log = open(folder / "snakemake.log", "w")  # noqa: SIM115  closed below
@@ -136,8 +148,13 @@ def stages_side_by_side(out: Path) -> dict:
                 cmd, cwd=folder, env=env, stdout=log, stderr=subprocess.STDOUT
             )
             running[side] = (process, time.perf_counter(), log, folder)
-        for side, (process, began, log, folder) in running.items():
-            _, status, usage = os.wait4(process.pid, 0)
+        by_pid = {process.pid: side for side, (process, *_) in running.items()}
+        while by_pid:  # whichever ends first: its wall is its own
+            pid, status, usage = os.wait4(-1, 0)
+            if pid not in by_pid:
+                continue
+            side = by_pid.pop(pid)
+            process, began, log, folder = running[side]
             process.returncode = os.waitstatus_to_exitcode(status)
             log.close()
             jobs = [json.loads(p.read_text()) for p in (folder / "jobstats").glob("*.json")]
@@ -152,15 +169,22 @@ def stages_side_by_side(out: Path) -> dict:
                 ),
                 "jobs_in_the_server": sum(bool(j.get("job_server")) for j in jobs),
             }
-        compared = subprocess.run(
-            [sys.executable, "-m", "synergy_elbow.compare", str(Path(tmp) / "fresh"),
-             str(Path(tmp) / "job_server")], capture_output=True, text=True,
-        )  # fmt: skip
-    result["compare"] = compared.stdout.strip().splitlines()[-1] if compared.stdout else ""
-    result["tables_identical"] = compared.returncode == 0
-    for key in ("wall_s", "cpu_s"):
-        result[f"{key.removesuffix('_s')}_ratio"] = round(
-            result["job_server"][key] / result["fresh"][key], 3
+        first = next(iter(sides))
+        for side in list(sides)[1:]:
+            compared = subprocess.run(
+                [sys.executable, "-m", "synergy_elbow.compare", str(Path(tmp) / first),
+                 str(Path(tmp) / side)], capture_output=True, text=True,
+            )  # fmt: skip
+            lines = compared.stdout.strip().splitlines()
+            result[side]["compare_with_" + first] = lines[-1] if lines else compared.stderr[-300:]
+            result[side]["tables_identical"] = compared.returncode == 0
+            for key in ("wall_s", "cpu_s"):
+                result[side][f"{key.removesuffix('_s')}_ratio_to_{first}"] = round(
+                    result[side][key] / result[first][key], 3
+                )
+    if "rev" in result:
+        result["job_server"]["cpu_ratio_to_fresh"] = round(
+            result["job_server"]["cpu_s"] / result["fresh"]["cpu_s"], 3
         )
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
@@ -174,9 +198,10 @@ def main() -> None:
     parser.add_argument("--scripts", nargs="*", help="only these rule scripts (default: all)")
     parser.add_argument("--out", type=Path, default=ROOT / "results/bench/job_server.json")
     parser.add_argument("--stages", action="store_true", help="the workflow's first stages")
+    parser.add_argument("--rev", help="with --stages: that commit's tree as a third side")
     args = parser.parse_args()
     if args.stages:
-        stages_side_by_side(args.out.with_name("job_server_stages.json"))
+        stages_side_by_side(args.out.with_name("job_server_stages.json"), args.rev)
         return
 
     counts = default_job_counts()
