@@ -24,8 +24,10 @@ adds up). What it gets anew: numpy's and Python's global random state (from the 
 fresh interpreter), the temporary folder, and its own CPU clock (``client_start_ms`` and
 ``client_cpu_s`` carry the waiting process's start and CPU to the job statistics).
 
-The client side imports nothing beyond the standard library's socket layer, so a job that
-is handed over costs its process the interpreter's start and Snakemake's preamble only.
+The script's side imports only the standard library's socket layer and the package's light
+``tracking`` module (its start time), so a job that is handed over costs its own process
+the interpreter's start and Snakemake's preamble (0.13-0.23 s of CPU in all on an AMD EPYC,
+bench/bench_job_server.py).
 """
 
 from __future__ import annotations
