@@ -36,10 +36,10 @@ onstart:
     tracking.start_flushing()
     if workflow.local_exec:
         jobserver.drop_rate_limit(workflow)
-    if config["execution"]["job_server"] and workflow.local_exec:
-        jobserver.start(
-            ROOT / "workflow_scripts", Path("results/logs/jobserver.log")
-        )
+        if config["execution"]["job_server"]:
+            jobserver.start(
+                ROOT / "workflow_scripts", Path("results/logs/jobserver.log")
+            )
 
 
 onsuccess:

@@ -43,12 +43,11 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cpu_model  # noqa: E402
+from common import SNAKEMAKE, cpu_model  # noqa: E402
 
 from synergy_elbow import jobserver  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
 # What Snakemake's preamble imports before a script's first line (snakemake.script).
 PREAMBLE = """import pickle

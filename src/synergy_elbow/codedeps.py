@@ -30,7 +30,8 @@ def module_file(name: str, root: Path) -> Path | None:
     return None
 
 
-def _module_name(path: Path, root: Path) -> str:
+def module_name(path: Path, root: Path) -> str:
+    """The dotted name of a package source file under the package root."""
     rel = path.relative_to(root).with_suffix("")
     parts = [PACKAGE, *rel.parts]
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
@@ -42,7 +43,7 @@ def _imported_names(path: Path, root: Path) -> tuple[str, ...]:
     x`` both ``m`` and ``m.x`` (``x`` may be a submodule)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     inside = path.is_relative_to(root)
-    package = _module_name(path, root) if inside else ""
+    package = module_name(path, root) if inside else ""
     if inside and path.name != "__init__.py":
         package = package.rpartition(".")[0]
     names: list[str] = []

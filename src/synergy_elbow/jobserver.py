@@ -61,8 +61,9 @@ _START_VARS_PREFIXES = ("PYTHON", "LD_", "MALLOC_", "ARROW_")
 _START_VARS = (*THREAD_VARS, "MPLBACKEND", "MPLCONFIGDIR", "MUJOCO_GL", "KMP_AFFINITY")
 
 # The third-party libraries the rule scripts use, often imported inside functions (the
-# package keeps its module imports light); ``preload_modules`` adds the package modules
-# the scripts import. One that fails to import is left out (its jobs import it themselves).
+# package keeps its module imports light); ``preload_modules`` adds every package module
+# the scripts can run (their import closure). One that fails to import is left out (its
+# jobs import it themselves).
 LIBRARIES = (
     "numpy",
     "pandas",
@@ -178,17 +179,18 @@ _ENTRY = "import sys; from synergy_elbow import jobserver; sys.exit(jobserver.ma
 
 
 def preload_modules(scripts: Path) -> list[str]:
-    """The libraries and every module the rule scripts in ``scripts`` import at their top."""
-    import ast
+    """The libraries, and every package module the rule scripts in ``scripts`` can run
+    (``codedeps.import_closure``, which the Snakefile has already computed for the rules'
+    code inputs)."""
+    from synergy_elbow.codedeps import import_closure, module_name
 
-    names = list(LIBRARIES)
-    for script in sorted(scripts.glob("*.py")):
-        for node in ast.parse(script.read_text(), str(script)).body:
-            if isinstance(node, ast.ImportFrom) and node.module and not node.level:
-                names.append(node.module)
-            elif isinstance(node, ast.Import):
-                names.extend(alias.name for alias in node.names)
-    return sorted(set(names) - {__name__})
+    root = Path(__file__).resolve().parent
+    names = {
+        module_name(path, root)
+        for script in sorted(scripts.glob("*.py"))
+        for path in import_closure(script, root)
+    }
+    return [*LIBRARIES, *sorted(names - {__name__})]
 
 
 def start(scripts: Path, log: Path) -> str | None:
@@ -249,9 +251,9 @@ def drop_rate_limit(workflow: Any) -> bool:
     planning pass, and the pass each timer triggers starts another, so every pass a job's
     end triggers leaves one more timer running for good: after k jobs, k timers, k passes
     per timespan, each stat-ing every waiting job's inputs. The default run's ``snakemake``
-    process had 196 threads after 187 jobs and had used 12 min of CPU (AMD EPYC, 2026-12-21,
-    docs/performance.md). A local run has nothing to rate-limit; a job's end still starts a
-    pass at once. Returns whether a limiter was dropped."""
+    process had 196 threads after 187 jobs and 885 s of CPU by the 194th (AMD EPYC,
+    2026-12-21, docs/performance.md). A local run has nothing to rate-limit; a job's end
+    still starts a pass at once. Returns whether a limiter was dropped."""
     scheduler = getattr(workflow, "scheduler", None)
     if scheduler is None or not hasattr(scheduler, "job_rate_limiter"):
         print("synergy-elbow: Snakemake's scheduler has no job_rate_limiter", file=sys.stderr)
