@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import gymnasium as gym
@@ -137,7 +138,10 @@ def test_schedule_visits_every_target_centre_out_centre():
     assert np.linalg.norm(mid[1]) > 0.3  # moving, m/s
 
 
-def test_sac_learns_for_64_steps_and_writes_checkpoints(tmp_path):
+def test_sac_learns_for_64_steps_and_writes_checkpoints(tmp_path, monkeypatch):
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
     sac = {"learning_starts": 16, "batch_size": 16, "net_arch": [16], "checkpoint_every": 32}
     lines: list[str] = []
     model, curve = train_sac(
@@ -161,6 +165,7 @@ def test_sac_learns_for_64_steps_and_writes_checkpoints(tmp_path):
     assert (curve["episode_reward"] < 0).all() and (curve["mean_fingertip_error_m"] > 0).all()
     assert (tmp_path / "sac_final.zip").exists() and (tmp_path / "sac_32_steps.zip").exists()
     assert len(lines) == 2 and "ETA" in lines[0]
+    assert not list(temp.glob("SB3-*"))  # no logger folder left behind
     samples, *_ = rollout(model, repetitions=1, seed=0, env_kwargs={"pause_s": 0.2})
     assert np.isfinite(samples[list(ARM_ANGLES)].to_numpy()).all()
 

@@ -18,6 +18,7 @@ import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import Logger
 
 from synergy_elbow.config import SacConfig
 from synergy_elbow.drl.env import ReachArmEnv
@@ -89,7 +90,7 @@ class CurveCallback(BaseCallback):
 def make_sac(env_kwargs: dict[str, Any], cfg: SacConfig, *, seed: int) -> SAC:
     """A seeded SB3 SAC (automatic entropy temperature) on vectorised reaching envs."""
     env = make_vec_env(ReachArmEnv, n_envs=cfg.n_envs, seed=seed, env_kwargs=env_kwargs)
-    return SAC(
+    model = SAC(
         "MlpPolicy",
         env,
         learning_rate=cfg.learning_rate,
@@ -105,6 +106,10 @@ def make_sac(env_kwargs: dict[str, Any], cfg: SacConfig, *, seed: int) -> SAC:
         seed=seed,
         device="cpu",
     )
+    # SB3's own logger (verbose 0) makes an empty SB3-<time> folder in the temp directory at
+    # every learn(); the learning curve comes from CurveCallback, so it logs nowhere.
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def train_sac(
