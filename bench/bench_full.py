@@ -30,8 +30,6 @@ from pathlib import Path
 
 from common import cpu_model
 
-from synergy_elbow.train import cpu_has_bf16
-
 ROOT = Path(__file__).resolve().parents[1]
 SUMMARIES = {
     "study1": "results/study1/summary.md",
@@ -265,6 +263,8 @@ def main() -> None:
     result["sgemm_peak_gflops"] = round(sgemm_peak(), 1)
     # Without native bf16 (AVX2) torch emulates it: the 2048² product then took about 7 min
     # of CPU on an AMD EPYC (2026-12-21), and no trainer uses bf16 there (precision auto).
+    from synergy_elbow.train import cpu_has_bf16
+
     if cpu_has_bf16():
         result["bf16_gemm_peak_gflops"] = round(sgemm_peak(dtype="bfloat16"), 1)
     else:

@@ -1,5 +1,6 @@
 """The trainer: windows, the blocked split, training, determinism, early stopping, files."""
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -201,20 +202,21 @@ def test_auto_precision_is_bf16_only_where_the_cpu_has_amx(tmp_path, monkeypatch
         train.resolve_precision("fp16")
 
 
-def test_explicit_bf16_on_a_cpu_without_it_is_a_clear_error(tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    "flags, ok",
+    [("fpu avx2", False), ("avx2 avx512f avx512_bf16", True), ("amx_bf16", True)],
+)
+def test_explicit_bf16_on_a_cpu_without_it_is_a_clear_error(tmp_path, monkeypatch, flags, ok):
     from synergy_elbow import train
 
-    for flags, ok in (("fpu avx2", False), ("avx2 avx512f avx512_bf16", True), ("amx_bf16", True)):
-        info = tmp_path / "cpuinfo"
-        info.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
-        real = train.cpu_has_bf16
-        monkeypatch.setattr(train, "cpu_has_bf16", lambda info=info, real=real: real(str(info)))
-        if ok:
-            assert train.resolve_precision("bf16") == "bf16"
-        else:
-            with pytest.raises(ValueError, match="needs a CPU with native bf16"):
-                train.resolve_precision("bf16")
-        monkeypatch.undo()
+    info = tmp_path / "cpuinfo"
+    info.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
+    monkeypatch.setattr(train, "cpu_has_bf16", functools.partial(train.cpu_has_bf16, str(info)))
+    if ok:
+        assert train.resolve_precision("bf16") == "bf16"
+    else:
+        with pytest.raises(ValueError, match="needs a CPU with native bf16"):
+            train.resolve_precision("bf16")
 
 
 @pytest.mark.skipif(
