@@ -15,13 +15,16 @@ from synergy_elbow.realtime.service import Service, ServiceConfig
 
 @contextmanager
 def udp_service(
-    model: Path, *, log: Path | None = None, timeout_s: float = 5.0
+    model: Path, *, log: Path | None = None, timeout_s: float = 5.0, **options: object
 ) -> Iterator[tuple[Service, socket.socket]]:
-    """The service on a free loopback port, answering to a bound sink; stopped on exit."""
+    """The service on a free loopback port, answering to a bound sink; stopped on exit.
+    ``options``: more ``ServiceConfig`` fields (``sender``, ``live``...)."""
     sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sink.bind(("127.0.0.1", 0))
     sink.settimeout(timeout_s)
-    cfg = ServiceConfig(model=model, listen=("127.0.0.1", 0), send_to=sink.getsockname(), log=log)
+    cfg = ServiceConfig(
+        model=model, listen=("127.0.0.1", 0), send_to=sink.getsockname(), log=log, **options
+    )
     service = Service(cfg)
     ready = threading.Event()
     thread = threading.Thread(target=service.run, kwargs={"ready": ready.set})

@@ -1,7 +1,10 @@
 """The live path as a controller's input: causal filter, the offline replay of the service,
 bad frames that must never reach a motor, the ensemble spread, and a loopback fuzz."""
 
+import math
+import queue
 import socket
+import threading
 import time
 
 import numpy as np
@@ -21,6 +24,7 @@ from synergy_elbow.realtime.export import (
 from synergy_elbow.realtime.live import CausalLowpass, LiveConfig, group_delay_ms, live_config
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import (
+    Frame,
     FrameError,
     format_frame,
     parse_frame,
@@ -215,16 +219,107 @@ def test_a_stray_sequence_number_is_ignored(models):
     assert all(d.sent == "ok" for d in before + after)
 
 
+def _stream(rows: np.ndarray, start: int = 0, t0: float = 0.0) -> list[Frame]:
+    return [Frame(start + i, t0 + i / 120, tuple(r)) for i, r in enumerate(rows)]
+
+
+def _decide(handler: FrameHandler, frames: list[Frame], now0: float = 0.0) -> list:
+    """Each frame received ``1/120 s`` after the one before, from ``now0``."""
+    return [handler.frame(f, now=now0 + i / 120) for i, f in enumerate(frames)]
+
+
 def test_a_sender_that_restarts_its_numbering_is_followed(models):
     h = _handler(models["single"])
     rows = _reach(40)
-    _feed(h, [format_frame(i, 0.0, rows[i - 1000]) for i in range(1000, 1020)])
-    restart = _feed(h, [format_frame(i, 0.0, rows[i - 5]) for i in range(5, 20)])
+    _decide(h, _stream(rows[:20], start=1000))
+    restart = _decide(h, _stream(rows[5:20], start=5, t0=0.5), now0=0.5)  # its clock goes on
     assert [d.status for d in restart[:3]] == ["out_of_order", "out_of_order", "resync"]
     assert [d.status for d in restart[3:]] == ["ok"] * 12
     fresh = _handler(models["single"])
-    again = _feed(fresh, [format_frame(i, 0.0, rows[i - 5]) for i in range(7, 20)])
+    again = _decide(fresh, _stream(rows[7:20], start=7))
     np.testing.assert_array_equal(restart[2].output, again[0].output)  # window, filter reset
+
+
+def test_stale_frames_never_restart_the_stream_nor_drop_live_ones(models):
+    """Bursts of old frames (1,000 and 50 behind, their own older ``t``), however many in a
+    row, are ``out_of_order``, never answered; the live frames after them are answered as if
+    the stale ones had never come."""
+    rows = _reach(1300)
+    live = _stream(rows)
+    h, clean = _handler(models["single"]), _handler(models["single"])
+    expected = _decide(clean, live)
+    got = _decide(h, live[:1200])
+    for behind in (1000, 50):
+        stale = live[1200 - behind : 1200 - behind + 6]
+        for d in [h.frame(f, now=1200 / 120) for f in stale]:
+            assert (d.status, d.output) == ("out_of_order", None)
+    got += _decide(h, live[1200:], now0=1200 / 120)
+    assert [d.status for d in got] == [d.status for d in expected]
+    np.testing.assert_array_equal([d.output for d in got], [d.output for d in expected])
+
+
+def test_a_lone_seq_zero_or_stray_is_ignored(models):
+    h = _handler(models["single"])
+    rows = _reach(60)
+    _decide(h, _stream(rows[:30]))
+    for seq, t in ((0, 0.0), (0, 99.0), (10**12, 0.3)):
+        d = h.frame(Frame(seq, t, (1.0, 127.0, 3.0)), now=0.25)
+        assert d.output is None and d.status in ("out_of_order", "seq_jump")
+    after = _decide(h, _stream(rows[30:], start=30, t0=0.25), now0=0.25)
+    assert [d.status for d in after] == ["ok"] * 30
+
+
+def test_a_sender_whose_clock_restarts_is_followed_once_its_old_numbering_stops(models):
+    """``seq`` and ``t`` both start again (a replay tool restarted): while the old numbering
+    is live nothing of the new one is answered; once it has taken no frame for ``max_jump /
+    fs_hz`` (1 s), three consecutive frames restart the stream."""
+    h = _handler(models["single"])
+    rows = _reach(400)
+    _decide(h, _stream(rows[:200], start=5000, t0=40.0), now0=40.0)
+    last = 40.0 + 199 / 120
+    new = _decide(h, _stream(rows[200:], start=0), now0=last + 1 / 120)
+    first = next(i for i, d in enumerate(new) if d.status == "resync")
+    assert all(d.output is None for d in new[:first])
+    assert first + 1 == 120  # new[i] arrives (i + 1) / 120 s after the old stream's last
+    assert [d.status for d in new[first + 1 :]] == ["ok"] * (len(new) - first - 1)
+
+
+def test_a_non_finite_state_recovers_on_the_next_valid_frame(models):
+    """The issue's case: a huge (but finite) bound lets three frames of 1e300 in; the
+    filter's state overflows and they are held (``bad_output``); the window and the filter
+    are re-initialised from the next valid frame, so every valid frame after them is
+    answered exactly as a fresh stream starting there."""
+    h = _handler(models["single"], input_bound_deg=1e308)
+    rows = _reach(70)
+    rows[20:23] = 1e300
+    ds = _decide(h, _stream(rows))
+    assert [d.status for d in ds[20:23]] == ["bad_output"] * 3
+    assert all(d.sent == "held" and np.array_equal(d.output, ds[19].output) for d in ds[20:23])
+    fresh = _decide(_handler(models["single"], input_bound_deg=1e308), _stream(rows[23:], 23))
+    assert [d.sent for d in ds[23:]] == ["ok"] * 47
+    np.testing.assert_array_equal([d.output for d in ds[23:]], [d.output for d in fresh])
+
+
+def test_a_bad_output_re_initialises_the_window_and_filter(models):
+    h = _handler(models["single"])
+    rows = _reach(40)
+    good = _decide(h, _stream(rows[:10]))
+    module = h.predictor.module
+    h.predictor.module = lambda x: x[:, -1, :2] * float("nan")
+    bad = h.frame(Frame(10, 10 / 120, tuple(rows[10])), now=10 / 120)
+    h.predictor.module = module
+    assert (bad.status, bad.sent) == ("bad_output", "held")
+    np.testing.assert_array_equal(bad.output, good[-1].output)
+    nxt = _decide(h, _stream(rows[11:], 11, 11 / 120), now0=11 / 120)
+    fresh = _decide(_handler(models["single"]), _stream(rows[11:], 11))
+    np.testing.assert_array_equal([d.output for d in nxt], [d.output for d in fresh])
+    assert "re-initialised" in nxt[0].note
+
+
+def test_the_input_bound_must_be_finite():
+    for bound in (math.inf, math.nan, 0.0):
+        with pytest.raises(ValueError, match="input_bound_deg"):
+            LiveConfig(input_bound_deg=bound)
 
 
 @pytest.mark.parametrize(
@@ -304,27 +399,54 @@ def _collect(sink: socket.socket, *, quiet_s: float = 0.3) -> list:
             return out
 
 
-def test_kernel_drops_are_counted(models, monkeypatch):
+def _stall_first(monkeypatch, release: threading.Event) -> None:
+    """The service's first datagram blocks it until ``release`` (the receive buffer fills)."""
     from synergy_elbow.realtime.service import Service
 
-    slow = Service.handle
+    handle = Service.handle
 
-    def handle(self, data, recv, out):
+    def stalled(self, *args):
         if self.stats.datagrams == 0:
-            time.sleep(1.0)  # the receive buffer fills meanwhile
-        slow(self, data, recv, out)
+            release.wait(10)
+        handle(self, *args)
 
-    monkeypatch.setattr(Service, "handle", handle)
+    monkeypatch.setattr(Service, "handle", stalled)
+
+
+def test_kernel_drops_are_counted(models, monkeypatch):
+    release = threading.Event()
+    _stall_first(monkeypatch, release)
     with udp_service(models["single"]) as (service, sink):
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         n = 20_000
         for _ in range(n):
             sender.sendto(b"junk", service.address)
+        release.set()
         time.sleep(2.5)
         sender.close()
         seen = service.stats.datagrams
     assert service.stats.kernel_drops > 0
     assert seen + service.stats.kernel_drops == n
+
+
+def test_flood_then_stop_accounts_for_every_datagram(models, monkeypatch):
+    """SIGTERM's stop flag while a backlog is queued: the queued datagrams are drained and
+    counted, so datagrams seen, drained and dropped by the kernel add up to those sent."""
+    release = threading.Event()
+    _stall_first(monkeypatch, release)
+    with udp_service(models["single"]) as (service, sink):
+        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        n = 20_000
+        for i in range(n):
+            sender.sendto(format_frame(i, i / 120, (1.0, 2.0, 3.0)), service.address)
+        service.stop.set()  # as the signal handler does
+        release.set()
+        sender.close()
+    stats = service.stats
+    assert stats.drained > 0 and stats.kernel_drops > 0
+    assert stats.datagrams + stats.drained + stats.kernel_drops == n
+    summary = stats.summary()
+    assert summary["datagrams"] + summary["drained"] + summary["kernel_drops"] == n
 
 
 def _fuzz(rng: np.random.Generator, n: int) -> list[bytes]:
@@ -349,38 +471,139 @@ def _fuzz(rng: np.random.Generator, n: int) -> list[bytes]:
     return out
 
 
-def test_loopback_fuzz_leaves_valid_frames_unchanged(models):
-    frames = _reach(120)
+def _send_paced(sock: socket.socket, to, datagrams) -> None:
+    for data in datagrams:
+        sock.sendto(data, to)
+        time.sleep(0.0005)
+
+
+def _offline(model, frames, **live) -> list:
+    """The answers ``(seq, status, values)`` a fresh handler sends for ``frames``."""
+    handler = _handler(model, **live)
+    out = []
+    for i, r in enumerate(frames):
+        d = handler.frame(Frame(i, i / 120, tuple(float(v) for v in r)))
+        if d.output is not None:
+            out.append((i, d.sent, tuple(round(float(v), 6) for v in d.output)))
+    return out
+
+
+def _drained(service, quiet_s: float = 0.3) -> None:
+    """Wait until the service has read every queued datagram (its count stops moving)."""
+    seen = -1
+    while seen != service.stats.datagrams:
+        seen = service.stats.datagrams
+        time.sleep(quiet_s)
+
+
+def _answers(received) -> list:
+    return [(o.seq, o.status, o.values) for o in received]
+
+
+class _Sink:
+    """Reads the service's answers while the test sends (a socket's default buffer holds
+    only about 250); ``take()`` returns those received since the last call, once quiet."""
+
+    def __init__(self, sink: socket.socket) -> None:
+        self.sink, self.got, self.stop = sink, queue.SimpleQueue(), threading.Event()
+        sink.settimeout(0.05)
+        self.thread = threading.Thread(target=self._read)
+        self.thread.start()
+
+    def _read(self) -> None:
+        while not self.stop.is_set():
+            try:
+                self.got.put(parse_output(self.sink.recv(512)))
+            except TimeoutError:
+                continue
+
+    def take(self, quiet_s: float = 0.3) -> list:
+        out = []
+        while True:
+            try:
+                out.append(self.got.get(timeout=quiet_s))
+            except queue.Empty:
+                return out
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join()
+
+
+def test_loopback_fuzz_of_a_stranger_leaves_the_stream_unchanged(models):
+    """A second sender's 20,000 fuzz datagrams, valid frames with ``seq 0`` among them, are
+    ``foreign``: never decided, never answered; the stream is answered as if alone."""
+    frames = _reach(240)
     valid = [format_frame(i, i / 120, r) for i, r in enumerate(frames)]
     fuzz = _fuzz(np.random.default_rng(7), 20_000)
+    fuzz[::100] = [format_frame(0, 0.0, (1.0, 127.0, 3.0))] * len(fuzz[::100])
     with udp_service(models["single"]) as (service, sink):
-        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        for data in valid:
-            sender.sendto(data, service.address)
-            time.sleep(0.0005)
-        before = _collect(sink)
+        user = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        reader = _Sink(sink)
+        _send_paced(user, service.address, valid[:120])
+        answers = reader.take()
         for k in range(0, len(fuzz), 500):
             for data in fuzz[k : k + 500]:
-                sender.sendto(data, service.address)
+                stranger.sendto(data, service.address)
             time.sleep(0.05)
-        _collect(sink)
-        for data in valid:
-            sender.sendto(data, service.address)
-            time.sleep(0.0005)
-        after = _collect(sink)
-        sender.close()
-        stats = service.stats
-    assert stats.datagrams + stats.kernel_drops == len(fuzz) + 2 * len(valid)
-    assert len(before) == len(valid)
-    assert [(o.seq, o.status, o.values) for o in after] == [
-        (o.seq, o.status, o.values) for o in before
-    ]
-    # how many fuzz datagrams the kernel dropped depends on the machine's load (a busy
-    # machine drops more), so the share of those read that were rejected is what counts:
-    # 0.96 of those read were rejected in two runs here (about 15,600 read of 20,000)
-    rejected = sum(v for k, v in stats.statuses.items() if k not in ("ok", "gap", "resync"))
-    fuzz_read = stats.datagrams - 2 * len(valid)
-    assert fuzz_read >= 2_000 and rejected >= 0.9 * fuzz_read
+        _drained(service)
+        assert reader.take() == []
+        _send_paced(user, service.address, valid[120:])
+        answers += reader.take()
+        reader.close(), user.close(), stranger.close()
+    stats = service.stats
+    assert stats.datagrams + stats.drained + stats.kernel_drops == len(fuzz) + len(valid)
+    assert stats.statuses["foreign"] == stats.datagrams - len(valid) >= 2_000
+    assert _answers(answers) == _offline(models["single"], frames)
+
+
+def test_loopback_fuzz_of_the_stream_rules(models):
+    """The stream's own sender misbehaving: bursts of stale frames (50 and 1,000 behind,
+    with their old ``t``), three frames of 1e300 under a huge but finite bound, then 20,000
+    fuzz datagrams and a restart of its numbering. The live frames are answered exactly as
+    a fresh handler answers them alone (the 1e300 frames held, then recovered); no answer
+    is ever non-finite or outside the range of motion; after the fuzz and a second of
+    silence, a new numbering is followed from its third frame."""
+    frames = _reach(1300)
+    frames[1100:1103] = 1e300
+    live = [format_frame(i, i / 120, r) for i, r in enumerate(frames)]
+    rng = np.random.default_rng(11)
+    sent = []
+    for i, data in enumerate(live):
+        sent.append(data)
+        if i >= 1000 and i % 37 == 0:
+            behind = int(rng.choice([50, 1000]))
+            sent += live[i - behind : i - behind + int(rng.integers(3, 7))]
+    fuzz = _fuzz(np.random.default_rng(8), 20_000)
+    restart = [format_frame(i, i / 120, r) for i, r in enumerate(_reach(120, seed=1))]
+    bound = {"input_bound_deg": 1e308}
+    with udp_service(models["single"], live=bound) as (service, sink):
+        user = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        reader = _Sink(sink)
+        _send_paced(user, service.address, sent)
+        answers = reader.take()
+        for k in range(0, len(fuzz), 500):
+            for data in fuzz[k : k + 500]:
+                user.sendto(data, service.address)
+            time.sleep(0.05)
+        _drained(service)
+        during = reader.take()
+        time.sleep(1.1)  # the fuzz's numbering stops
+        _send_paced(user, service.address, restart)
+        after = reader.take()
+        reader.close(), user.close()
+    stats = service.stats
+    assert stats.datagrams + stats.drained + stats.kernel_drops == len(sent) + len(fuzz) + 120
+    expected = _offline(models["single"], frames, **bound)
+    assert [s for _, s, _ in expected[1100:1103]] == ["held"] * 3
+    assert _answers(answers) == expected
+    for o in answers + during + after:
+        assert all(map(math.isfinite, o.values))
+        assert -80 <= o.values[0] <= 80 and 0 <= o.values[1] <= 150
+    assert [o.status for o in after] == ["ok"] * 118
+    fresh = _offline(models["single"], _reach(120, seed=1)[2:], **bound)
+    assert [(o.status, o.values) for o in after] == [(s, v) for _, s, v in fresh]
 
 
 def test_needed_frames_give_the_same_answers(models):

@@ -202,14 +202,19 @@ def test_bad_values_hold_the_last_output(exported):
     assert h.error(FrameError("malformed", "junk")).output is None
 
 
-def test_seq_zero_restarts_the_stream(exported):
+def test_seq_zero_restarts_the_stream_only_when_confirmed(exported):
+    """A lone ``seq 0`` (a stray, a late copy of the first frame) is ignored and the stream
+    goes on; ``resync_frames`` frames 0, 1, 2 from a sender whose clock moved on restart it."""
     h = _handler(exported)
-    first = h.frame(Frame(0, 0.0, (1.0, 2.0, 3.0))).output
+    first = h.frame(Frame(0, 0.0, (1.0, 2.0, 3.0)), now=0.0).output
     for i in range(1, 12):
-        h.frame(Frame(i, 0.0, (20.0, 30.0, 40.0)))
-    again = h.frame(Frame(0, 0.0, (1.0, 2.0, 3.0)))
-    assert again.status == "ok"
-    np.testing.assert_array_equal(again.output, first)
+        h.frame(Frame(i, i / 120, (20.0, 30.0, 40.0)), now=i / 120)
+    stray = h.frame(Frame(0, 0.0, (1.0, 2.0, 3.0)), now=0.1)
+    assert (stray.status, stray.output) == ("out_of_order", None)
+    assert h.frame(Frame(12, 0.1, (20.0, 30.0, 40.0)), now=0.1).status == "ok"
+    restart = [h.frame(Frame(k, 1.0 + k / 120, (1.0, 2.0, 3.0)), now=0.2) for k in range(3)]
+    assert [d.status for d in restart] == ["out_of_order", "out_of_order", "resync"]
+    np.testing.assert_array_equal(restart[-1].output, first)  # window and filter reset
 
 
 # --- export ------------------------------------------------------------------------------------

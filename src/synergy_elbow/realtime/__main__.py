@@ -3,7 +3,10 @@
 import argparse
 import json
 import logging
+import math
+import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from synergy_elbow.angles import ELBOW
@@ -13,11 +16,48 @@ Address = tuple[str, int]
 
 
 def address(text: str) -> Address:
-    """``HOST:PORT`` -> (host, port)."""
+    """``HOST:PORT`` -> (host, port), the port 0-65535."""
     host, sep, port = text.rpartition(":")
-    if not sep or not port.isdigit():
-        raise argparse.ArgumentTypeError(f"expected HOST:PORT, got {text!r}")
+    if not sep or not port.isascii() or not port.isdigit() or int(port) > 65535:
+        raise argparse.ArgumentTypeError(f"expected HOST:PORT with a port 0-65535, got {text!r}")
     return host or "127.0.0.1", int(port)
+
+
+def _number(text: str, *, what: str, ok: Callable[[float], bool]) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not ok(value):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return value
+
+
+def positive_finite(text: str) -> float:
+    """A finite number > 0."""
+    return _number(text, what="a finite number > 0", ok=lambda v: math.isfinite(v) and v > 0)
+
+
+def positive(text: str) -> float:
+    """A number > 0 (``inf`` allowed: "never")."""
+    return _number(text, what="a number > 0 (inf: never)", ok=lambda v: v > 0)
+
+
+def count(text: str) -> int:
+    """A whole number >= 1."""
+    if not (text.isascii() and text.isdigit() and int(text) >= 1):
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
+
+
+def cpu_core(text: str) -> int:
+    """A CPU core this process may run on."""
+    allowed = sorted(os.sched_getaffinity(0))
+    if not (text.isascii() and text.isdigit() and int(text) in allowed):
+        raise argparse.ArgumentTypeError(
+            f"expected one of this machine's cores {allowed}, got {text!r}"
+        )
+    return int(text)
 
 
 def _export(args: argparse.Namespace) -> None:
@@ -40,6 +80,7 @@ def _serve(args: argparse.Namespace) -> None:
         model=args.model,
         listen=args.listen,
         send_to=args.send_to,
+        sender=args.sender,
         log=args.log,
         summary=args.summary,
         input_format=args.input,
@@ -74,12 +115,17 @@ def _live_overrides(args: argparse.Namespace) -> dict:
 
 
 def _range(text: str) -> tuple[float, float]:
-    """``LO,HI`` degrees."""
+    """``LO,HI`` degrees, finite, LO < HI."""
     lo, sep, hi = text.partition(",")
     try:
-        return float(lo), float(hi)
+        low, high = float(lo), float(hi)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected LO,HI in degrees, got {text!r}") from None
+        low = high = math.nan
+    if not (sep and math.isfinite(low) and math.isfinite(high) and low < high):
+        raise argparse.ArgumentTypeError(
+            f"expected LO,HI in degrees, finite, LO < HI, got {text!r}"
+        ) from None
+    return low, high
 
 
 def _replay(args: argparse.Namespace) -> None:
@@ -104,6 +150,12 @@ def parser() -> argparse.ArgumentParser:
     sv.add_argument("--model", type=Path, required=True, help="exported TorchScript file")
     sv.add_argument("--listen", type=address, default=("127.0.0.1", 9870))
     sv.add_argument("--send-to", type=address, default=("127.0.0.1", 9871))
+    sv.add_argument(
+        "--sender",
+        type=address,
+        help="serve only this sender HOST:PORT (port 0: any port of HOST); "
+        "default: the first that sends a valid frame",
+    )
     sv.add_argument("--log", type=Path, help="CSV log of every frame")
     sv.add_argument("--summary", type=Path, help="JSON summary written at shutdown")
     sv.add_argument("--input", choices=("text", "axis"), default="text")
@@ -113,33 +165,44 @@ def parser() -> argparse.ArgumentParser:
     sv.add_argument("--upper-arm-joint", default="RightArm")
     sv.add_argument("--forearm-joint", default="RightForeArm")
     sv.add_argument("--head-joint", default="Head", help="'none' for a skeleton without head")
-    sv.add_argument("--threads", type=int, default=1)
-    sv.add_argument("--cpu", type=int, help="pin the service to this CPU core")
+    sv.add_argument("--threads", type=count, default=1)
+    sv.add_argument("--cpu", type=cpu_core, help="pin the service to this CPU core")
     sv.add_argument("--no-filter", action="store_true", help="feed raw frames (no causal low-pass)")
-    sv.add_argument("--input-bound-deg", type=float, help="physiological input bound (360)")
+    sv.add_argument(
+        "--input-bound-deg", type=positive_finite, help="physiological input bound (360)"
+    )
     sv.add_argument("--rom-el-x", type=_range, help="el_x range of motion LO,HI (-80,80)")
     sv.add_argument("--rom-el-y", type=_range, help="el_y range of motion LO,HI (0,150)")
-    sv.add_argument("--max-jump", type=int, help="largest seq step taken as the stream (120)")
-    sv.add_argument("--resync-frames", type=int, help="frames that confirm a new numbering (3)")
-    sv.add_argument("--unsure-sd-deg", type=float, help="ensemble spread above which: unsure")
+    sv.add_argument("--max-jump", type=count, help="largest seq step taken as the stream (120)")
+    sv.add_argument("--resync-frames", type=count, help="frames that confirm a new numbering (3)")
+    sv.add_argument("--unsure-sd-deg", type=positive, help="ensemble spread above which: unsure")
     sv.set_defaults(func=_serve)
     rp = sub.add_parser("replay", help="stream a recording at its true rate")
     rp.add_argument("recording", type=Path)
     rp.add_argument("--to", type=address, default=("127.0.0.1", 9870))
     rp.add_argument("--model", type=Path, help="take the input columns from this export")
     rp.add_argument("--columns", help="comma-separated input columns (instead of --model)")
-    rp.add_argument("--rate-hz", type=float, default=120.0)
-    rp.add_argument("--seconds", type=float, help="stream this long, looping (default: once)")
+    rp.add_argument("--rate-hz", type=positive_finite, default=120.0)
+    rp.add_argument(
+        "--seconds", type=positive_finite, help="stream this long, looping (default: once)"
+    )
     rp.set_defaults(func=_replay)
     return p
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = parser().parse_args(argv)
+    """Run a command; a bad flag or file is one line on stderr and exit status 2."""
+    p = parser()
+    args = p.parse_args(argv)
     if args.command == "replay" and not (args.model or args.columns):
-        parser().error("replay needs --model or --columns")
+        p.error("replay needs --model or --columns")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
-    args.func(args)
+    try:
+        args.func(args)
+    except (ValueError, OSError) as err:  # a model file, a port in use, a rule out of range
+        text = " ".join(str(err).split()) or type(err).__name__
+        print(f"{p.prog} {args.command}: error: {text}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":

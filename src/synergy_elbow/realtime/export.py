@@ -283,9 +283,15 @@ def save_scripted(module: nn.Module, out_path: str | os.PathLike, meta: Mapping)
 def load_realtime(path: str | os.PathLike) -> tuple[torch.jit.ScriptModule, dict]:
     """The exported module (eval mode, CPU) and its metadata."""
     files = {META_FILE: ""}
-    with _no_jit_deprecation():
-        module = torch.jit.load(str(path), map_location="cpu", _extra_files=files)
-    meta = json.loads(files[META_FILE])
+    if not Path(path).is_file():
+        raise ValueError(f"load_realtime: {path}: no such file (expected an exported model)")
+    try:
+        with _no_jit_deprecation():
+            module = torch.jit.load(str(path), map_location="cpu", _extra_files=files)
+        meta = json.loads(files[META_FILE])
+    except (RuntimeError, json.JSONDecodeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ValueError(f"load_realtime: {path}: not an exported model ({first})") from None
     if meta.get("format") != EXPORT_FORMAT:
         raise ValueError(f"load_realtime: {path}: unknown export format {meta.get('format')}")
     module.eval()

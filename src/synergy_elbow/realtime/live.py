@@ -37,26 +37,30 @@ class LiveConfig:
     fs_hz: float = 120.0
     """Frame rate the filter is designed for (SPEC §2: 120 Hz)."""
     input_bound_deg: float = 360.0
-    """An input angle beyond ±this is a bad frame (``out_of_range``)."""
+    """An input angle beyond ±this is a bad frame (``out_of_range``); finite."""
     rom_deg: Mapping[str, tuple[float, float]] = field(default_factory=lambda: DEFAULT_ROM_DEG)
     """Outputs are clamped to these ranges of motion before they are sent."""
     max_jump: int = 120
-    """A ``seq`` more than this ahead of the last one is a stray (``seq_jump``): 1 s of frames."""
+    """A ``seq`` more than this ahead of the last one is a stray (``seq_jump``): 1 s of frames;
+    a stream that has taken no frame for ``max_jump / fs_hz`` seconds has stopped."""
     resync_frames: int = 3
-    """This many consecutive frames of a new numbering (after a jump) restart the stream."""
+    """This many consecutive frames of a new numbering restart the stream (when newer than
+    it, or after it stopped: ``predictor.FrameHandler``)."""
     unsure_sd_deg: float = math.inf
     """Ensemble spread (SD across members, either DOF) above which the answer is ``unsure``."""
 
     def __post_init__(self) -> None:
-        if not self.input_bound_deg > 0:
-            raise ValueError(f"LiveConfig: input_bound_deg must be > 0, got {self.input_bound_deg}")
+        if not (math.isfinite(self.input_bound_deg) and self.input_bound_deg > 0):
+            raise ValueError(
+                f"LiveConfig: input_bound_deg must be finite and > 0, got {self.input_bound_deg}"
+            )
         if self.max_jump < 1 or self.resync_frames < 1:
             raise ValueError("LiveConfig: max_jump and resync_frames must be >= 1")
         for name, (lo, hi) in self.rom_deg.items():
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 raise ValueError(f"LiveConfig: rom_deg[{name!r}] must be finite lo < hi")
-        if not self.unsure_sd_deg > 0:
-            raise ValueError("LiveConfig: unsure_sd_deg must be > 0")
+        if not self.unsure_sd_deg > 0:  # NaN fails too; inf is "never"
+            raise ValueError(f"LiveConfig: unsure_sd_deg must be > 0, got {self.unsure_sd_deg}")
 
     def rom(self, outputs: list[str]) -> tuple[FloatArray, FloatArray]:
         """Lower and upper range-of-motion bounds of ``outputs`` (±inf where none is set)."""

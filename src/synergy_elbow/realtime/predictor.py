@@ -11,15 +11,17 @@ only logged (docs/realtime.md, "Bad frames", is the full table):
   (``gap``) the missing frames are first filled by linear interpolation between the last
   valid frame and this one and filtered, so the filter and the window keep their 1/120 s
   spacing (more than ``max_jump`` missing: the filter and window restart at this frame);
-* ``seq == 0`` after higher numbers starts a new stream (window and filter reset);
-* a ``seq`` more than ``max_jump`` away is a stray (``seq_jump`` ahead, ``out_of_order``
-  behind) and ignored, unless ``resync_frames`` consecutive frames continue that numbering:
-  then the sender restarted, and the stream follows it (``resync``);
+* a frame outside the numbering (an older ``seq``, or one more than ``max_jump`` ahead) is
+  ignored (``out_of_order`` behind, ``seq_jump`` ahead), ``seq 0`` included; only
+  ``resync_frames`` consecutive such frames (``seq`` up by one, ``t`` moving forward) that
+  are newer than the stream (a later ``t``) or arrive after the stream has taken nothing for
+  ``max_jump / fs_hz`` seconds restart it (``resync``): a stale frame never does;
 * a repeated ``seq`` (``duplicate``) or an older one (``out_of_order``) is dropped;
 * a frame with a readable ``seq`` but bad values (``field_count``, ``not_finite``,
   ``out_of_range`` beyond the physiological bound) is answered with the last valid
   prediction (sent as ``held``) and counts as missing; so is a non-finite network output
-  (``bad_output``);
+  (``bad_output``), after which the window and the filter are re-initialised from the next
+  valid frame, so no value can poison the stream's state;
 * a datagram without a readable ``seq`` or ``t`` (``malformed``) is only logged.
 
 Every answer is clamped to the configured range of motion and finite; nothing is sent before
@@ -27,6 +29,7 @@ the first valid prediction.
 """
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,46 +140,67 @@ class FrameHandler:
             if self.cfg.filter
             else None
         )
+        self.silence_s = self.cfg.max_jump / self.cfg.fs_hz
+        """A numbering that has taken no frame for this long has stopped (1 s at 120 Hz)."""
         self.reset()
 
     def reset(self) -> None:
         """A new stream: no window, no filter state, no held output."""
+        self._restart_path()
+        self.last_seq: int | None = None
+        self.last_t = -math.inf
+        self.last_arrival = -math.inf
+        self.last_output: FloatArray | None = None
+        self.last_spread: FloatArray | None = None
+        self._run: _Run | None = None
+
+    def _restart_path(self) -> None:
+        """Forget the filter state and the window; the next valid frame initialises both."""
         self.predictor.reset()
         if self.lowpass is not None:
             self.lowpass.reset()
-        self.last_seq: int | None = None
         self.last_valid_seq: int | None = None
         self.last_values: FloatArray | None = None
-        self.last_output: FloatArray | None = None
-        self.last_spread: FloatArray | None = None
-        self._run_last: int | None = None
-        self._run_len = 0
 
     # --- sequence numbers -------------------------------------------------------------------
 
-    def _accept(self, seq: int, *, follow: bool) -> str | None:
+    def _accept(self, seq: int, t: float | None, now: float, *, follow: bool) -> str | None:
         """None when ``seq`` is taken (possibly restarting the stream), else the status of a
-        frame that is dropped. ``follow``: a far-away ``seq`` counts towards a resync."""
+        frame that is dropped. ``follow``: a frame outside the numbering counts towards a
+        new one (docs/realtime.md, "Bad frames")."""
         last = self.last_seq
         if last is None:
-            return None
-        if seq == 0 and last > 0:
-            self.reset()
             return None
         if seq == last:
             return "duplicate"
         ahead = seq - last
-        if abs(ahead) <= self.cfg.max_jump:
-            self._run_len = 0
-            return None if ahead > 0 else "out_of_order"
-        if follow:
-            continues = self._run_len > 0 and seq == (self._run_last or 0) + 1
-            self._run_len = self._run_len + 1 if continues else 1
-            self._run_last = seq
-            if self._run_len >= self.cfg.resync_frames:
-                self.reset()
-                return None
+        if 0 < ahead <= self.cfg.max_jump:
+            self._run = None
+            return None
+        if follow and t is not None and self._new_numbering(seq, t, now):
+            self.reset()
+            return None
         return "seq_jump" if ahead > 0 else "out_of_order"
+
+    def _new_numbering(self, seq: int, t: float, now: float) -> bool:
+        """Whether this frame, outside the current numbering, completes a new one: it
+        continues a run of frames (``seq`` up by one, ``t`` forward by at most
+        ``silence_s``) that is ``resync_frames`` long, and either its ``t`` is later than
+        the stream's (the sender moved on) or the stream has taken nothing for
+        ``silence_s`` (its numbering has stopped). Stale frames fail both."""
+        run = self._run
+        if run is not None and run.continued_by(seq, t, self.silence_s):
+            run.extend(seq, t)
+        else:
+            run = self._run = _Run(seq, t)
+        if run.length < self.cfg.resync_frames:
+            return False
+        return t > self.last_t or now - self.last_arrival >= self.silence_s
+
+    def _taken(self, seq: int, t: float | None, now: float) -> None:
+        self.last_seq, self.last_arrival = seq, now
+        if t is not None:
+            self.last_t = max(self.last_t, t)
 
     # --- frames -----------------------------------------------------------------------------
 
@@ -190,42 +214,47 @@ class FrameHandler:
             return 0, ""
         missing = seq - self.last_valid_seq - 1
         if missing > self.cfg.max_jump:
-            self.predictor.reset()
-            if self.lowpass is not None:
-                self.lowpass.reset()
+            self._restart_path()
             return missing, "; window and filter restarted"
         for k in range(1, missing + 1):
             w = k / (missing + 1)
             self._push((1.0 - w) * self.last_values + w * values)
         return missing, ""
 
-    def _bad(self, status: str, seq: int, note: str) -> Decision:
-        self.last_seq = seq
+    def _bad(self, status: str, seq: int, t: float | None, now: float, note: str) -> Decision:
+        self._taken(seq, t, now)
         if self.last_output is None:
             return Decision(status, seq, note=f"{note}; nothing to hold")
         return Decision(status, seq, self.last_output, "held", note, self.last_spread)
 
-    def frame(self, frame: Frame) -> Decision:
-        """Decide on a parsed frame."""
-        restarted = self.last_seq is not None and frame.seq != 0
-        stale = self._accept(frame.seq, follow=True)
+    def frame(self, frame: Frame, now: float | None = None) -> Decision:
+        """Decide on a parsed frame; ``now``: its receive time (``time.perf_counter()``
+        seconds, the default), which tells whether the stream has gone silent."""
+        now = time.perf_counter() if now is None else now
+        started = self.last_seq is not None
+        stale = self._accept(frame.seq, frame.t, now, follow=True)
         if stale is not None:
             return Decision(stale, frame.seq, note=f"last seq {self.last_seq}")
-        resync = restarted and self.last_seq is None
+        resync = started and self.last_seq is None
         if len(frame.values) != self.predictor.n_inputs:
-            return self._bad("field_count", frame.seq, "wrong number of values")
+            return self._bad("field_count", frame.seq, frame.t, now, "wrong number of values")
         if max(map(abs, frame.values)) > self.cfg.input_bound_deg:
             bound = self.cfg.input_bound_deg
-            return self._bad("out_of_range", frame.seq, f"an input beyond ±{bound:g} deg")
+            note = f"an input beyond ±{bound:g} deg"
+            return self._bad("out_of_range", frame.seq, frame.t, now, note)
         values = np.array(frame.values, dtype=np.float64)
+        reinit = self.last_valid_seq is None and self.last_output is not None and not resync
         missing, restart_note = self._fill_gap(frame.seq, values)
         filtered = self._push(values)
         mean, spread = self.predictor.predict()
-        if not all(map(math.isfinite, (*mean, *spread))):
-            return self._bad("bad_output", frame.seq, "the model gave a non-finite output")
+        if not np.isfinite(filtered).all() or not np.isfinite([*mean, *spread]).all():
+            self._restart_path()
+            note = "a non-finite output; window and filter re-initialised from the next frame"
+            return self._bad("bad_output", frame.seq, frame.t, now, note)
         output = np.minimum(np.maximum(mean, self.rom_lo), self.rom_hi)
         clamped = bool((output != mean).any())
-        self.last_seq = self.last_valid_seq = frame.seq
+        self._taken(frame.seq, frame.t, now)
+        self.last_valid_seq = frame.seq
         self.last_values, self.last_output, self.last_spread = values, output, spread
         sent = "unsure" if max(spread) > self.cfg.unsure_sd_deg else "ok"
         status, note = "ok", "clamped to the range of motion" if clamped else ""
@@ -233,14 +262,32 @@ class FrameHandler:
             status, note = "gap", f"{missing} missing{restart_note}" + (f"; {note}" if note else "")
         elif resync:
             status, note = "resync", f"stream restarted at seq {frame.seq}"
+        elif reinit:
+            note = "window and filter re-initialised" + (f"; {note}" if note else "")
         return Decision(status, frame.seq, output, sent, note, spread, filtered, clamped)
 
-    def error(self, err: FrameError) -> Decision:
+    def error(self, err: FrameError, now: float | None = None) -> Decision:
         """Decide on a datagram that did not parse."""
         seq = err.seq
         if seq is None or err.reason == "malformed":
             return Decision(err.reason, seq, note=str(err))
-        stale = self._accept(seq, follow=False)
+        now = time.perf_counter() if now is None else now
+        stale = self._accept(seq, err.t, now, follow=False)
         if stale is not None:
             return Decision(err.reason, seq, note=f"{err}; {stale}")
-        return self._bad(err.reason, seq, str(err))
+        return self._bad(err.reason, seq, err.t, now, str(err))
+
+
+@dataclass
+class _Run:
+    """Consecutive frames outside the stream's numbering: a candidate new numbering."""
+
+    last_seq: int
+    last_t: float
+    length: int = 1
+
+    def continued_by(self, seq: int, t: float, max_step_s: float) -> bool:
+        return seq == self.last_seq + 1 and self.last_t < t <= self.last_t + max_step_s
+
+    def extend(self, seq: int, t: float) -> None:
+        self.last_seq, self.last_t, self.length = seq, t, self.length + 1

@@ -3,9 +3,12 @@
 Run it as ``python -m synergy_elbow.realtime serve --model model.pt ...`` (docs/realtime.md).
 One thread, ``torch.set_num_threads(1)``: per frame it reads a datagram, decides with
 :class:`~synergy_elbow.realtime.predictor.FrameHandler`, sends the answer, and only then
-formats the log row, so logging never sits between receive and send. SIGINT and SIGTERM set a
-stop flag that the loop sees within ``poll_s``; the log is flushed and a JSON summary
-(latency, counts per status, CPU time) written on the way out.
+formats the log row, so logging never sits between receive and send. The stream belongs to
+one sender: the one named in ``ServiceConfig.sender``, or else the first that sends a valid
+frame; datagrams from any other address are counted and logged as ``foreign``, never
+decided or answered. SIGINT and SIGTERM set a stop flag that the loop sees within
+``poll_s``; the datagrams still queued then are drained and counted, the log is flushed and
+a JSON summary (latency, counts per status, CPU time) written on the way out.
 """
 
 import gc
@@ -48,6 +51,10 @@ InputFormat = Literal["text", "axis"]
 WARMUP_FRAMES = 50
 """Predictions run before serving: TorchScript's profiling executor optimises the graph on
 the first calls, which would otherwise land on the first real frames."""
+DRAIN_S = 1.0
+"""At shutdown, datagrams still queued are read and counted for at most this long."""
+MAX_NAMED_FOREIGN = 16
+"""Foreign senders named in a warning each; later ones are only counted."""
 SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
 """Linux: ask for the count of datagrams the kernel dropped on this socket (full buffer) as
 ancillary data with every datagram (socket(7)); 40 where Python does not name it."""
@@ -63,6 +70,9 @@ class ServiceConfig:
     """UDP address the input frames arrive at."""
     send_to: Address = ("127.0.0.1", 9871)
     """UDP address the predictions go to."""
+    sender: Address | None = None
+    """The one UDP sender served (port 0: any port of that host); None: the first address
+    that sends a valid frame. Datagrams from any other address are ``foreign``."""
     log: Path | None = None
     """CSV log of every datagram (None: no log)."""
     summary: Path | None = None
@@ -184,6 +194,9 @@ class Stats:
     statuses: Counter = field(default_factory=Counter)
     sent: Counter = field(default_factory=Counter)
     datagrams: int = 0
+    """Datagrams read while serving (each logged with its status, ``foreign`` included)."""
+    drained: int = 0
+    """Datagrams still queued at shutdown, read and counted but not decided."""
     clamped: int = 0
     kernel_drops: int | None = None
     """Datagrams the kernel dropped for a full receive buffer (SO_RXQ_OVFL; None: unknown)."""
@@ -204,6 +217,7 @@ class Stats:
         wall, cpu = self.last_wall_s - first_wall, self.last_cpu_s - first_cpu
         return {
             "datagrams": self.datagrams,
+            "drained": self.drained,
             "kernel_drops": self.kernel_drops,
             "statuses": dict(self.statuses),
             "sent": dict(self.sent),
@@ -220,8 +234,13 @@ class Service:
 
     def __init__(self, cfg: ServiceConfig) -> None:
         self.cfg = cfg
+        if cfg.threads < 1:
+            raise ValueError(f"threads must be >= 1, got {cfg.threads}")
         torch.set_num_threads(cfg.threads)
         if cfg.cpu is not None:
+            allowed = sorted(os.sched_getaffinity(0))
+            if cfg.cpu not in allowed:
+                raise ValueError(f"cpu {cfg.cpu}: not one of this machine's cores {allowed}")
             os.sched_setaffinity(0, {cfg.cpu})
         module, self.meta = load_realtime(cfg.model)
         self.columns = list(self.meta["columns"])
@@ -245,6 +264,9 @@ class Service:
         self._axis_seq = 0
         self.address: Address | None = None
         """The bound UDP address (a port 0 in ``listen`` picks a free one)."""
+        self.sender: Address | None = None if cfg.sender is None else _numeric(cfg.sender)
+        """The sender the stream belongs to (None until the first valid frame)."""
+        self._foreign_named: set[Address] = set()
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -256,14 +278,14 @@ class Service:
 
     # --- sources: (datagram bytes, receive time) or None on a poll timeout -------------------
 
-    def _udp(self, sock: socket.socket) -> Iterator[tuple[bytes, float] | None]:
+    def _udp(self, sock: socket.socket) -> Iterator[tuple[bytes, float, Address | None] | None]:
         ancillary = socket.CMSG_SPACE(4)
         # text frames: one byte over the limit, so a longer datagram arrives truncated and is
         # seen as too long; Axis Neuron's BVH frames are long by nature
         size = MAX_FRAME_BYTES + 1 if self.axis is None else MAX_DATAGRAM
         while not self.stop.is_set():
             try:
-                data, anc, _, _ = sock.recvmsg(size, ancillary)
+                data, anc, _, sender = sock.recvmsg(size, ancillary)
             except TimeoutError:
                 yield None
                 continue
@@ -274,12 +296,15 @@ class Service:
                 self.stop.wait(self.cfg.poll_s)
                 continue
             recv = time.perf_counter()
-            for level, kind, value in anc:
-                if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= 4:
-                    self.stats.kernel_drops = struct.unpack("=I", value[:4])[0]
-            yield data, recv
+            self._note_drops(anc)
+            yield data, recv, sender
 
-    def _tcp(self, address: Address) -> Iterator[tuple[bytes, float] | None]:
+    def _note_drops(self, ancillary: list[tuple[int, int, bytes]]) -> None:
+        for level, kind, value in ancillary:
+            if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= 4:
+                self.stats.kernel_drops = struct.unpack("=I", value[:4])[0]
+
+    def _tcp(self, address: Address) -> Iterator[tuple[bytes, float, Address | None] | None]:
         while not self.stop.is_set():
             try:
                 conn = socket.create_connection(address, timeout=self.cfg.poll_s * 10)
@@ -294,7 +319,7 @@ class Service:
                 self.axis.reset()  # a half frame of the closed connection is dropped
             self.stop.wait(1.0)
 
-    def _stream(self, conn: socket.socket) -> Iterator[tuple[bytes, float] | None]:
+    def _stream(self, conn: socket.socket) -> Iterator[tuple[bytes, float, Address | None] | None]:
         while not self.stop.is_set():
             try:
                 data = conn.recv(MAX_DATAGRAM)
@@ -307,7 +332,7 @@ class Service:
             if not data:
                 _LOG.warning("axis tcp: the sender closed the connection; reconnecting")
                 return
-            yield data, time.perf_counter()
+            yield data, time.perf_counter(), None  # the connection is the sender
 
     # --- one datagram -------------------------------------------------------------------------
 
@@ -330,11 +355,11 @@ class Service:
                 out.append(FrameError("error", repr(err), seq, recv))
         return out
 
-    def _decide(self, item: Frame | FrameError) -> Decision:
+    def _decide(self, item: Frame | FrameError, recv: float) -> Decision:
         try:
             if isinstance(item, Frame):
-                return self.handler.frame(item)
-            return self.handler.error(item)
+                return self.handler.frame(item, recv)
+            return self.handler.error(item, recv)
         except Exception as err:  # never crash on a frame; log it
             _LOG.exception("frame failed")
             return Decision("error", item.seq, note=repr(err))
@@ -356,19 +381,55 @@ class Service:
         self.stats.clamped += d.clamped
         return send
 
-    def handle(self, data: bytes, recv: float, out: socket.socket) -> None:
-        """Decide on, answer and log one datagram; never raises (errors are logged)."""
+    def handle(
+        self, data: bytes, recv: float, out: socket.socket, sender: Address | None = None
+    ) -> None:
+        """Decide on, answer and log one datagram from ``sender`` (None: the TCP stream);
+        never raises (errors are logged)."""
         self.stats.datagrams += 1
-        for item in self._parsed(data, recv):
-            d = self._decide(item)
+        if sender is not None and not self._serves(sender):
+            self._record(self._foreign(sender), None, None, recv, None)
+            return
+        items = self._parsed(data, recv)
+        if sender is not None and self.sender is None:
+            if not any(isinstance(item, Frame) for item in items):  # no stream, no state
+                for item in items:
+                    self._record(
+                        Decision(item.reason, item.seq, note=str(item)), item.t, None, recv, None
+                    )
+                return
+            self.sender = sender
+            _LOG.info("the stream belongs to %s:%d (its first valid frame)", *sender)
+        for item in items:
+            d = self._decide(item, recv)
             send = self._answer(d, item.t, recv, out)
-            self.stats.statuses[d.status] += 1
-            self.stats.frame_seen()
             values = item.values if isinstance(item, Frame) else None
-            try:
-                self.log.write(d, item.t, values, recv, send)
-            except OSError as err:  # a full disk must not stop the predictions
-                _LOG.error("log write failed: %s", err)
+            self._record(d, item.t, values, recv, send)
+
+    def _record(
+        self, d: Decision, t: float | None, values, recv: float, send: float | None
+    ) -> None:
+        self.stats.statuses[d.status] += 1
+        self.stats.frame_seen()
+        try:
+            self.log.write(d, t, values, recv, send)
+        except OSError as err:  # a full disk must not stop the predictions
+            _LOG.error("log write failed: %s", err)
+
+    def _serves(self, sender: Address) -> bool:
+        """Whether a datagram from ``sender`` belongs to the stream (any, before binding)."""
+        bound = self.sender
+        if bound is None:
+            return True
+        return sender[0] == bound[0] and bound[1] in (0, sender[1])
+
+    def _foreign(self, sender: Address) -> Decision:
+        bound = "{}:{}".format(*self.sender) if self.sender else "?"
+        note = f"from {sender[0]}:{sender[1]}; the stream belongs to {bound}"
+        if sender not in self._foreign_named and len(self._foreign_named) < MAX_NAMED_FOREIGN:
+            self._foreign_named.add(sender)
+            _LOG.warning("ignoring datagrams %s (--sender names the one served)", note)
+        return Decision("foreign", None, note=note)
 
     # --- the loop -----------------------------------------------------------------------------
 
@@ -388,7 +449,11 @@ class Service:
                     self.stats.kernel_drops = 0
                 except OSError:  # not Linux: drops stay unknown (None in the summary)
                     _LOG.warning("SO_RXQ_OVFL not supported: kernel drops are not counted")
-                sock.bind(cfg.listen)
+                try:
+                    sock.bind(cfg.listen)
+                except OSError as err:
+                    where = "{}:{}".format(*cfg.listen)
+                    raise OSError(f"cannot listen on {where}: {err.strerror or err}") from None
                 self.address = sock.getsockname()
                 sock.settimeout(cfg.poll_s)
                 source = self._udp(sock)
@@ -399,14 +464,36 @@ class Service:
                 ready()
             for item in source:
                 if item is not None:
-                    self.handle(item[0], item[1], out)
+                    self.handle(*item[:2], out, item[2])
                 self.log.maybe_flush()
         finally:
+            self._drain(sock)
             self._final_drops(sock)
             sock.close()
             out.close()
             self.log.close()
         return self._write_summary()
+
+    def _drain(self, sock: socket.socket) -> None:
+        """Read and count the datagrams still queued at shutdown (for at most ``DRAIN_S``), so
+        that datagrams seen, drained and dropped by the kernel add up to those sent."""
+        if self.address is None or sock.fileno() < 0:
+            return
+        sock.setblocking(False)
+        ancillary = socket.CMSG_SPACE(4)
+        deadline = time.perf_counter() + DRAIN_S
+        while time.perf_counter() < deadline:
+            try:
+                _, anc, _, _ = sock.recvmsg(1, ancillary)
+            except InterruptedError:
+                continue
+            except OSError:  # BlockingIOError: the queue is empty
+                return
+            self.stats.drained += 1
+            self._note_drops(anc)
+        _LOG.warning(
+            "still receiving after %g s of draining: later datagrams are not counted", DRAIN_S
+        )
 
     def _final_drops(self, sock: socket.socket) -> None:
         """The drop count at shutdown: a datagram carries the count as of its own arrival,
@@ -424,6 +511,15 @@ class Service:
             self.cfg.summary.parent.mkdir(parents=True, exist_ok=True)
             self.cfg.summary.write_text(json.dumps(summary, indent=2))
         return summary
+
+
+def _numeric(address: Address) -> Address:
+    """``address`` with its host resolved to the IPv4 address datagrams arrive from."""
+    host, port = address
+    try:
+        return socket.gethostbyname(host), port
+    except OSError as err:
+        raise ValueError(f"sender {host}:{port}: the host does not resolve ({err})") from None
 
 
 def proc_udp_drops(inode: int, path: str = "/proc/net/udp") -> int | None:
