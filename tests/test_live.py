@@ -558,6 +558,31 @@ def test_loopback_fuzz_of_a_stranger_leaves_the_stream_unchanged(models):
     assert _answers(answers) == _offline(models["single"], frames)
 
 
+def test_a_named_sender_is_the_only_one_served(models, tmp_path):
+    """``--sender``: frames from any other address, even valid ones sent first, are logged as
+    ``foreign`` and never answered; port 0 names every port of one host."""
+    frames = [format_frame(i, i / 120, r) for i, r in enumerate(_reach(30))]
+    named = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    named.bind(("127.0.0.1", 0))
+    other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    log = tmp_path / "frames.csv"
+    with udp_service(models["single"], log=log, sender=named.getsockname()) as (service, sink):
+        reader = _Sink(sink)
+        _send_paced(other, service.address, frames)
+        assert reader.take() == []
+        _send_paced(named, service.address, frames)
+        answers = reader.take()
+        reader.close()
+    assert [o.seq for o in answers] == list(range(30))
+    assert pd.read_csv(log)["status"].value_counts().to_dict() == {"foreign": 30, "ok": 30}
+    with udp_service(models["single"], sender=("localhost", 0)) as (service, sink):
+        reader = _Sink(sink)
+        _send_paced(other, service.address, frames)
+        assert len(reader.take()) == 30
+        reader.close()
+    named.close(), other.close()
+
+
 def test_loopback_fuzz_of_the_stream_rules(models):
     """The stream's own sender misbehaving: bursts of stale frames (50 and 1,000 behind,
     with their old ``t``), three frames of 1e300 under a huge but finite bound, then 20,000

@@ -449,3 +449,39 @@ def test_forward_bench_runs_as_a_tiny_subprocess(tmp_path):
     forms = json.loads(out.read_text())["forms"]
     assert set(forms) == {"eager", "torchscript", "frozen", "int8"}
     assert all(0 < f["median_ms"] <= f["p99_ms"] <= f["max_ms"] for f in forms.values())
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--rom-el-x", "80,-80"], "--rom-el-x"),
+        (["--rom-el-y", "nan,150"], "--rom-el-y"),
+        (["--max-jump", "0"], "--max-jump"),
+        (["--resync-frames", "-1"], "--resync-frames"),
+        (["--threads", "0"], "--threads"),
+        (["--cpu", "99"], "--cpu"),
+        (["--listen", "127.0.0.1:99999"], "--listen"),
+        (["--sender", "host"], "--sender"),
+        (["--input-bound-deg", "inf"], "--input-bound-deg"),
+        (["--unsure-sd-deg", "nan"], "--unsure-sd-deg"),
+    ],
+)
+def test_bad_flags_are_one_line_errors(flags, named, capsys):
+    from synergy_elbow.realtime.__main__ import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["serve", "--model", "m.ts", *flags])
+    err = capsys.readouterr().err.strip()
+    assert done.value.code == 2 and len(err.splitlines()) == 1
+    assert named in err and "expected" in err and "Traceback" not in err
+
+
+def test_a_missing_model_is_a_one_line_error(tmp_path, capsys):
+    from synergy_elbow.realtime.__main__ import main
+
+    (tmp_path / "junk.ts").write_text("not a model")
+    for path in (tmp_path / "none.ts", tmp_path / "junk.ts"):
+        with pytest.raises(SystemExit) as done:
+            main(["serve", "--model", str(path)])
+        err = capsys.readouterr().err.strip()
+        assert done.value.code == 2 and len(err.splitlines()) == 1 and str(path) in err

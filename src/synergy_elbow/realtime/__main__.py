@@ -8,6 +8,7 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.io.skeleton import JointNames
@@ -138,8 +139,15 @@ def _replay(args: argparse.Namespace) -> None:
     print(json.dumps(stats.summary(), indent=2))
 
 
+class _Parser(argparse.ArgumentParser):
+    """A bad flag is one line (which flag, what is allowed), not the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (--help lists the flags)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m synergy_elbow.realtime", description=__doc__)
+    p = _Parser(prog="python -m synergy_elbow.realtime", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     ex = sub.add_parser("export", help="save_model file -> self-contained TorchScript file")
     ex.add_argument("model", type=Path)
