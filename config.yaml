@@ -2,7 +2,7 @@
 # the schema lives in src/synergy_elbow/config.py and is checked at start-up.
 # Regenerate after a schema change: python -m synergy_elbow.config > config.yaml
 
-# the one seed behind every random choice
+# the one seed behind every random choice (0 to 2**32 - 1)
 seed: 20230401
 # input data
 data:
@@ -504,7 +504,7 @@ study3:
     filter: true
     # inputs the exported generic models are trained on: zero_phase = the offline study's sosfiltfilt; causal = low-passed as the live path does (docs/study3.md: chosen by measurement)
     train_filter: "causal"
-    # an input angle beyond ±this is a bad frame (out_of_range), deg
+    # an input angle beyond ±this is a bad frame (out_of_range), deg; finite
     input_bound_deg: 360.0
     # range of motion the answers are clamped to, deg (AAOS: pronation/supination 80, flexion 0-150)
     rom_deg: {"el_x": [-80.0, 80.0], "el_y": [0.0, 150.0]}

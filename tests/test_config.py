@@ -41,6 +41,20 @@ def test_rendered_defaults_are_the_schema_defaults():
         ({"preprocess": {"fs_hz": 18}}, "preprocess.filter.cutoff_hz"),
         ({"data": {"synthetic": {"subjects": {"P1": -2}}}}, "data.synthetic.subjects.P1"),
         ({"data": {"synthetic": {"amputees": {"P3": -1}}}}, "data.synthetic.amputees.P3"),
+        # issue 25: what a consumer would refuse later, or what would leak or mean nothing
+        ({"seed": 2**32}, "seed"),
+        ({"seed": 2**70}, "seed"),
+        ({"study1": {"test_session": "d1"}}, "study1.test_session"),
+        ({"study2": {"test_session": "s1"}}, "study2.test_session"),
+        ({"study3": {"test_session": "s1"}}, "study3.test_session"),
+        ({"study2": {"scenario_b": {"human_targets": [1, 99]}}}, "study2.scenario_b.human_targets"),
+        ({"study2": {"scenario_b": {"drl_targets": [0, 2]}}}, "study2.scenario_b.drl_targets"),
+        ({"study2": {"scenario_b": {"human_targets": [1, 1]}}}, "study2.scenario_b.human_targets"),
+        ({"study2": {"scenario_b": {"drl_targets": [2, 3]}}}, "study2.scenario_b.drl_targets"),
+        ({"study3": {"live": {"input_bound_deg": float("inf")}}}, "study3.live.input_bound_deg"),
+        ({"study3": {"live": {"input_bound_deg": float("nan")}}}, "study3.live.input_bound_deg"),
+        ({"study3": {"live": {"rom_deg": {"el_y": [0, float("inf")]}}}}, "study3.live.rom_deg"),
+        ({"study3": {"live": {"unsure_sd_deg": float("nan")}}}, "study3.live.unsure_sd_deg"),
     ],
 )
 def test_bad_values_name_their_key(override, key):
@@ -87,3 +101,14 @@ def test_inputs_name_an_input_set_in_every_study(override, key, why):
     assert cfg["study1"]["inputs"] == ["6"] and cfg["study2"]["input_columns"] == list(
         cfg["study3"]["inputs"]["3dof"]
     )
+
+
+def test_the_largest_seed_every_consumer_takes_is_accepted():
+    from synergy_elbow.config import MAX_SEED
+
+    assert validate_config({"seed": MAX_SEED})["seed"] == 2**32 - 1
+    import numpy as np
+
+    np.random.seed(MAX_SEED)  # what SB3's set_random_seed does with it
+    with pytest.raises(ValueError):
+        np.random.seed(MAX_SEED + 1)

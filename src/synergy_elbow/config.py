@@ -18,9 +18,12 @@ from pydantic import (
     model_validator,
 )
 
-from synergy_elbow.cohort.params import CohortConfig
+from synergy_elbow.cohort.params import PROTOCOL_TARGETS, CohortConfig
 
 Protocol = Literal["P1", "P2", "P3"]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+MAX_SEED = 2**32 - 1
+"""The largest seed every consumer takes: SB3 seeds numpy's legacy generator with it."""
 AngleName = Literal["sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z"]
 
 
@@ -446,6 +449,27 @@ class Study2Config(_Strict):
     )
     alpha: float = Field(0.05, gt=0, lt=1, description="significance level of ANOVA/Tukey")
 
+    @model_validator(mode="after")
+    def _scenario_b_targets(self) -> "Study2Config":
+        known = PROTOCOL_TARGETS[self.protocol]
+        b = self.scenario_b
+        for key in ("human_targets", "drl_targets"):
+            targets = getattr(b, key)
+            outside = sorted(set(targets) - set(known))
+            if outside:
+                raise ValueError(
+                    f"scenario_b.{key}: {outside} are not targets of {self.protocol} {list(known)}"
+                )
+            if len(set(targets)) != len(targets):
+                raise ValueError(f"scenario_b.{key}: a target is named twice in {targets}")
+        both = sorted(set(b.human_targets) & set(b.drl_targets))
+        if both:
+            raise ValueError(
+                f"scenario_b.drl_targets: {both} are human_targets too; the Hybrid model adds "
+                "DRL data for the targets the human data lack"
+            )
+        return self
+
     @model_validator(mode="before")
     @classmethod
     def _renamed_inputs(cls, data: Any) -> Any:
@@ -489,9 +513,12 @@ class LiveConfig(_Strict):
         "(docs/study3.md: chosen by measurement)",
     )
     input_bound_deg: float = Field(
-        360.0, gt=0, description="an input angle beyond ±this is a bad frame (out_of_range), deg"
+        360.0,
+        gt=0,
+        allow_inf_nan=False,
+        description="an input angle beyond ±this is a bad frame (out_of_range), deg; finite",
     )
-    rom_deg: dict[Literal["el_x", "el_y"], tuple[float, float]] = Field(
+    rom_deg: dict[Literal["el_x", "el_y"], tuple[FiniteFloat, FiniteFloat]] = Field(
         {"el_x": (-80.0, 80.0), "el_y": (0.0, 150.0)},
         description="range of motion the answers are clamped to, deg (AAOS: pronation/"
         "supination 80, flexion 0-150)",
@@ -505,6 +532,7 @@ class LiveConfig(_Strict):
     unsure_sd_deg: float | None = Field(
         None,
         gt=0,
+        allow_inf_nan=False,
         description="ensemble spread (SD, either DOF) above which an answer is sent as "
         "unsure, deg; null = never",
     )
@@ -692,7 +720,12 @@ class ExecutionConfig(_Strict):
 
 
 class Config(_Strict):
-    seed: int = Field(20230401, ge=0, description="the one seed behind every random choice")
+    seed: int = Field(
+        20230401,
+        ge=0,
+        le=MAX_SEED,
+        description="the one seed behind every random choice (0 to 2**32 - 1)",
+    )
     data: DataConfig = Field(default_factory=DataConfig, description="input data")
     preprocess: PreprocessConfig = Field(
         default_factory=PreprocessConfig, description="SPEC §4 preprocessing"
@@ -705,6 +738,23 @@ class Config(_Strict):
     execution: ExecutionConfig = Field(
         default_factory=ExecutionConfig, description="how jobs run (not what they compute)"
     )
+
+    @model_validator(mode="after")
+    def _test_is_not_training(self) -> "Config":
+        """A study's test session must not be the session its models train on."""
+        for key, study in (
+            ("study1", self.study1),
+            ("study2", self.study2),
+            ("study3", self.study3),
+        ):
+            train = self.preprocess.train_session[study.protocol]
+            if study.test_session == train:
+                raise ValueError(
+                    f"{key}.test_session: {train!r} is the training session of {study.protocol} "
+                    f"(preprocess.train_session.{study.protocol}); the test would score the "
+                    "training data"
+                )
+        return self
 
     @model_validator(mode="after")
     def _studies_have_subjects(self) -> "Config":

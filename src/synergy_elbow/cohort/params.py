@@ -13,6 +13,9 @@ Count = Annotated[int, Field(ge=0)]  # a number of subjects
 Range = tuple[float, float]
 
 SESSIONS: dict[str, tuple[str, ...]] = {"P1": ("d1", "d2"), "P2": ("s1", "s2"), "P3": ("s1",)}
+PROTOCOL_TARGETS: dict[str, tuple[int, ...]] = {p: tuple(range(1, 9)) for p in SESSIONS}
+"""Each protocol's target numbers (SPEC §3: eight targets each, numbered as the cohort's
+layouts in ``cohort/geometry.py``); cue events, sidecars and the config name only these."""
 
 
 def _f(default: Any, description: str) -> Any:
