@@ -19,18 +19,21 @@ from workflow_helpers import snakemake
 
 from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.cohort import generate_recording
-from synergy_elbow.cohort.params import CohortConfig
+from synergy_elbow.cohort.params import SESSIONS, CohortConfig
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import RecordingError, write_recording
 from synergy_elbow.io.export import angles_to_bvh
 from synergy_elbow.io.folder import discover, discover_recordings
-from synergy_elbow.io.plain import check_sidecar_rate
+from synergy_elbow.io.plain import PROTOCOL_TARGETS
+from synergy_elbow.io.sidecar import check_meta, check_sidecar_rate
+from synergy_elbow.movements import preprocess_recording
 from synergy_elbow.preprocess import (
     PreprocessError,
     butterworth_lowpass,
     check_recording,
     segment_recording,
 )
+from synergy_elbow.slices import PreprocessRecordingSlice
 from synergy_elbow.targets import TargetError, assign_targets
 
 COHORT = CohortConfig(
@@ -149,6 +152,104 @@ def test_an_empty_file_or_a_false_amputee_flag_fails_naming_the_files(tmp_path):
         RecordingError, match=rf"{re.escape(str(path))}: no elbow columns.*d1\.json"
     ):
         discover(tmp_path, "P1", options={})
+
+
+# --- the sidecar schema: one reader for discovery and preprocessing ---------------------------
+
+ARM = ["sh_x", "sh_y", "sh_z", "el_x", "el_y"]
+PRE = PreprocessRecordingSlice.model_validate(PreprocessRecordingSlice.of(validate_config({})))
+SEGMENTS = {"upper_arm_m": 0.3, "forearm_m": 0.25, "hand_m": 0.18}
+BAD_SIDECARS = {
+    "amputee yes": ('{"amputee": "yes"}', r"""key 'amputee': expected true or false, got "yes\""""),
+    "amputee 'false'": (
+        '{"amputee": "false"}',
+        r"""key 'amputee': expected true or false, got "false\"""",
+    ),
+    "amputee 1": ('{"amputee": 1}', r"key 'amputee': expected true or false, got 1"),
+    "amputee null": ('{"amputee": null}', r"key 'amputee': expected true or false, got null"),
+    "a list": ("[1, 2]", r"expected a JSON object .*, got \[1, 2\]"),
+    "a target as text": (
+        '{"targets": {"1": "here"}}',
+        r"""key 'targets\.1': expected \[x, y, z\], 3 finite numbers \(m\), got "here\"""",
+    ),
+    "a target of another protocol": (
+        '{"targets": {"9": [0.3, 0.0, 0.2]}}',
+        r"key 'targets\.9': not one of the protocol's targets \(1-8\)",
+    ),
+    "a typo": ('{"ampute": true}', r"unknown key 'ampute'; the known keys here are .*amputee"),
+    "a short segment": (
+        json.dumps({"segments": {**SEGMENTS, "hand_m": 0}}),
+        r"key 'segments\.hand_m': expected a number > 0, got 0",
+    ),
+    "a missing segment": (
+        json.dumps({"segments": {"upper_arm_m": 0.3, "forearm_m": 0.25}}),
+        r"key 'segments\.hand_m' is missing \(segments needs upper_arm_m, forearm_m, hand_m\)",
+    ),
+    "a rate that is not finite": ('{"fs_hz": NaN}', r"key 'fs_hz': expected a finite number"),
+    "a key twice": ('{"amputee": true, "amputee": false}', r"key 'amputee' appears twice"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SIDECARS))
+def test_a_bad_sidecar_fails_discovery_naming_the_file_and_the_key(tmp_path, case):
+    text, pattern = BAD_SIDECARS[case]
+    recording = _plain(tmp_path / "P1/S01/d1.csv", ARM)
+    meta = recording.with_suffix(".json")
+    meta.write_text(text)
+    with pytest.raises(RecordingError, match=rf"^{re.escape(str(meta))}: {pattern}"):
+        discover(tmp_path, "P1", options={})
+
+
+@pytest.mark.parametrize("case", ["amputee yes", "a typo", "a target as text"])
+def test_preprocessing_reads_the_sidecar_as_discovery_does(tmp_path, case):
+    text, pattern = BAD_SIDECARS[case]
+    rec = generate_recording("P2", "S01", "s1", cfg=COHORT, seed=7)
+    path = tmp_path / "P2/S01/s1.csv"
+    write_recording(path, rec.samples, events=rec.events, meta=rec.meta)
+    path.with_suffix(".json").write_text(text)
+    with pytest.raises(RecordingError, match=rf"^{re.escape(str(path.with_suffix('.json')))}: "):
+        preprocess_recording(
+            str(path),
+            keys={"protocol": "P2", "subject": "S01", "session": "s1"},
+            cfg=PRE,
+            importer={},
+            required=ARM,
+            meta_path=str(path.with_suffix(".json")),
+        )
+
+
+@pytest.mark.parametrize("protocol", sorted(PROTOCOL_TARGETS))
+@pytest.mark.parametrize("subject", ["S01", "A01"])
+def test_the_cohorts_sidecars_pass_the_schema(protocol, subject):
+    cfg = CohortConfig()
+    for session in SESSIONS[protocol]:
+        meta = generate_recording(protocol, subject, session, cfg=cfg, seed=3).meta
+        check_meta(json.loads(json.dumps(meta)), path="m.json", targets=PROTOCOL_TARGETS[protocol])
+
+
+def test_a_recording_whose_clock_starts_late_takes_cues_on_that_clock(tmp_path):
+    rec = generate_recording("P2", "S01", "s1", cfg=COHORT, seed=7)
+    late = rec.samples.assign(time_s=rec.samples["time_s"] + 1000.0)
+    path = tmp_path / "P2/S01/s1.csv"
+    write_recording(path, late, events=rec.events, meta=rec.meta)
+    run = {
+        "keys": {"protocol": "P2", "subject": "S01", "session": "s1"},
+        "cfg": PRE,
+        "importer": {},
+        "required": ARM,
+        "events_path": str(path.with_suffix(".events.csv")),
+    }
+    with pytest.raises(
+        RecordingError,
+        match=rf"{re.escape(run['events_path'])}, line 2: cue_on_s 1 s is before the first "
+        r"frame \(1000 s\)",
+    ):
+        preprocess_recording(str(path), **run)
+    shifted = rec.events.assign(cue_on_s=rec.events["cue_on_s"] + 1000.0)
+    shifted["cue_off_s"] += 1000.0
+    write_recording(path, late, events=shifted)
+    movements = preprocess_recording(str(path), **run).movements
+    assert sorted(movements.groupby("movement")["target"].first()) == list(range(1, 9))
 
 
 def test_a_missing_input_column_fails_the_check_naming_file_and_column():

@@ -11,6 +11,7 @@ from synergy_elbow.io import (
     read_meta,
     write_recording,
 )
+from synergy_elbow.io.plain import check_cue_times
 
 
 def _samples(n: int = 240) -> pd.DataFrame:
@@ -76,3 +77,58 @@ def test_plain_csv_is_recognised_and_columns_can_be_chosen(tmp_path):
     df = load_recording(path, columns=["el_y"])
     assert list(df.columns) == ["time_s", "el_y"]
     assert df.attrs["format"] == "plain"
+
+
+# --- cue events ----------------------------------------------------------------------------------
+
+HEADER = "cue_on_s,cue_off_s,target,repetition\n"
+
+
+@pytest.mark.parametrize(
+    ("rows", "line", "pattern"),
+    [
+        (
+            "1.0,2.0,3,1\n5.0,6.0,99,1\n",
+            3,
+            r"target 99 is not one of the protocol's targets \(1-8\)",
+        ),
+        ("1.0,2.0,4.7,1\n", 2, r"target 4\.7 is not a whole number"),
+        ("1.0,2.0,3,1\n5.0,4.0,2,1\n", 3, r"cue_off_s 4 s is not after cue_on_s 5 s"),
+        ("1.0,,3,1\n\n5.0,,x,1\n", 4, r"target: 'x' is not a number"),  # the blank line counts
+        ("1.0,,,1\n", 2, r"target is missing"),
+        ("-1.0,,3,1\n", 2, r"cue_on_s -1 is not a time >= 0 s"),
+        ("1.0,,3,0\n", 2, r"repetition 0: repetitions count from 1"),
+        ("1.0,,3,1.5\n", 2, r"repetition 1\.5 is not a whole number"),
+    ],
+)
+def test_bad_events_name_the_file_and_the_line(tmp_path, rows, line, pattern):
+    path = tmp_path / "s1.events.csv"
+    path.write_text(HEADER + rows)
+    with pytest.raises(RecordingError, match=rf"s1\.events\.csv, line {line}: {pattern}"):
+        read_events(path, targets=range(1, 9))
+
+
+def test_good_events_keep_their_lines_and_self_paced_cues(tmp_path):
+    path = tmp_path / "s1.events.csv"
+    path.write_text(HEADER + "1.0,,3,1\n\n4.5,6.0,8,1\n")
+    events = read_events(path, targets=range(1, 9))
+    assert events.index.tolist() == [2, 4]
+    assert events["target"].tolist() == [3, 8] and events["cue_off_s"].isna().tolist() == [
+        True,
+        False,
+    ]
+
+
+def test_cues_outside_the_recording_name_the_events_file_line_and_clock(tmp_path):
+    path = tmp_path / "s1.events.csv"
+    path.write_text(HEADER + "1003.0,,3,1\n1029.0,,4,1\n")
+    check_cue_times(path, read_events(path), time_s=(1000.0, 1030.0), source="s1.csv")
+    path.write_text(HEADER + "1003.0,,3,1\n1.0,,4,1\n")  # the second from the first frame
+    with pytest.raises(
+        RecordingError,
+        match=r"s1\.events\.csv, line 3: cue_on_s 1 s is before the first frame \(1000 s\) of "
+        r"s1\.csv; cue times are on the recording's clock",
+    ):
+        check_cue_times(path, read_events(path), time_s=(1000.0, 1030.0), source="s1.csv")
+    with pytest.raises(RecordingError, match=r"line 2: cue_on_s 1003 s is after the last frame"):
+        check_cue_times(path, read_events(path), time_s=(0.0, 30.0), source="s1.csv")

@@ -12,7 +12,8 @@ import pandas as pd
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.io import load_recording, read_events, read_meta
 from synergy_elbow.io.folder import load_options
-from synergy_elbow.io.plain import check_sidecar_rate
+from synergy_elbow.io.plain import PROTOCOL_TARGETS, check_cue_times
+from synergy_elbow.io.sidecar import check_sidecar_rate
 from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.slices import PreprocessRecordingSlice
 from synergy_elbow.targets import assign_targets
@@ -42,6 +43,19 @@ def _targets(
     return assign_targets(movements, meta, max_distance_m=max_distance_m)
 
 
+def _events(
+    path: str | None, clean: pd.DataFrame, *, targets: Sequence[int], source: str
+) -> pd.DataFrame | None:
+    """The cue events of a checked recording, each cue inside its time span."""
+    if not path:
+        return None
+    events = read_events(path, targets=targets)
+    if events is not None:
+        span = (float(clean["time_s"].iloc[0]), float(clean["time_s"].iloc[-1]))
+        check_cue_times(path, events, time_s=span, source=source)
+    return events
+
+
 def preprocess_recording(
     source: str,
     *,
@@ -58,7 +72,8 @@ def preprocess_recording(
     cues; with a sidecar ``meta_path`` its rate is checked against the time stamps, an
     amputee's elbow columns are dropped and, without cues, targets are placed. ``keys``
     (protocol, subject, session) become the first columns."""
-    meta = read_meta(meta_path) if meta_path else {}
+    targets = PROTOCOL_TARGETS[keys["protocol"]]
+    meta = read_meta(meta_path, targets=targets) if meta_path else {}
     raw = load_recording(source, fs_hz=cfg.fs_hz, **load_options(importer))
     if meta:
         check_sidecar_rate(
@@ -75,7 +90,7 @@ def preprocess_recording(
         required=list(required),
     )
     filtered = butterworth_lowpass(clean, fs_hz=cfg.fs_hz, **cfg.filter.model_dump())
-    events = read_events(events_path) if events_path else None
+    events = _events(events_path, clean, targets=targets, source=source)
     movements = segment_recording(
         filtered, events, source=source, fs_hz=cfg.fs_hz, **cfg.segment.model_dump()
     )

@@ -36,12 +36,12 @@ from synergy_elbow.io.plain import (
     check_plain_rate,
     fail,
     read_events,
-    read_meta,
     read_plain_csv,
     sidecar_paths,
     write_recording,
 )
 from synergy_elbow.io.resample import METHODS, output_times, resample_angles, resample_rotations
+from synergy_elbow.io.sidecar import read_meta
 from synergy_elbow.io.skeleton import JointNames
 
 __all__ = [

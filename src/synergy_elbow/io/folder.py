@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.io.plain import RecordingError
+from synergy_elbow.io.plain import PROTOCOL_TARGETS, RecordingError, sidecar_paths
+from synergy_elbow.io.sidecar import read_meta
 
 NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 SUFFIXES = (".csv", ".bvh")
@@ -87,8 +88,6 @@ def discover(folder: str | os.PathLike, protocol: str, *, options: Mapping[str, 
     A sidecar that says ``"amputee": false`` on a session without elbow columns is an error
     naming both files.
     """
-    from synergy_elbow.io.plain import read_meta, sidecar_paths
-
     files = {(s, k): p for s, k, p in discover_recordings(folder, protocol)}
     without: dict[str, str] = {}
     for subject in sorted({s for s, _ in files}):
@@ -97,7 +96,7 @@ def discover(folder: str | os.PathLike, protocol: str, *, options: Mapping[str, 
         lacking = []
         for path in paths:
             meta_path = sidecar_paths(path)["meta"]
-            amputee = read_meta(meta_path).get("amputee")
+            amputee = read_meta(meta_path, targets=PROTOCOL_TARGETS[protocol]).get("amputee")
             elbow = _elbow_columns(path, options)
             if amputee is True:
                 flagged.append(path)

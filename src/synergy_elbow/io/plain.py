@@ -5,7 +5,8 @@ SPEC §2 angle columns in degrees that the recording provides. Beside it, option
 
 * ``<name>.events.csv``: one row per cued movement, ``cue_on_s, cue_off_s, target,
   repetition`` (``cue_off_s`` empty for self-paced cues);
-* ``<name>.json``: metadata (``fs_hz``, ``amputee``, ``segments``, ``targets``...).
+* ``<name>.json``: metadata (``fs_hz``, ``amputee``, ``segments``, ``targets``...; its
+  schema and reader are ``io.sidecar``).
 
 The synthetic cohort writes exactly this format, so its recordings enter the pipeline by the
 same reader as a user's own.
@@ -14,7 +15,7 @@ same reader as a user's own.
 import io
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,10 @@ from synergy_elbow.angles import ANGLE_COLUMNS
 from synergy_elbow.tables import atomic_path, write_text
 
 EVENT_COLUMNS = ("cue_on_s", "cue_off_s", "target", "repetition")
+PROTOCOL_TARGETS: dict[str, tuple[int, ...]] = {p: tuple(range(1, 9)) for p in ("P1", "P2", "P3")}
+"""Each protocol's target numbers (SPEC §3: eight targets each, numbered as the synthetic
+cohort's layouts in ``cohort/geometry.py``); cue events and sidecar ``targets`` name only
+these."""
 
 
 class RecordingError(ValueError):
@@ -96,53 +101,106 @@ def read_plain_csv(path: str | os.PathLike) -> pd.DataFrame:
     return df
 
 
-def read_events(path: str | os.PathLike) -> pd.DataFrame | None:
-    """Read a cue-event sidecar; ``None`` when the file does not exist."""
+def target_range(targets: Collection[int]) -> str:
+    """``1-8`` for a contiguous set of target numbers, else the list."""
+    ordered = sorted(targets)
+    if ordered == list(range(ordered[0], ordered[-1] + 1)):
+        return f"{ordered[0]}-{ordered[-1]}"
+    return ", ".join(map(str, ordered))
+
+
+def _first_bad(path: Path, rows: pd.DataFrame, rules: list[tuple[pd.Series, str]]) -> None:
+    """Fail on the first line (the index) where a rule's mask holds; its message is the
+    rule's template formatted with that row's values."""
+    for mask, template in rules:
+        if mask.any():
+            line = int(mask.idxmax())
+            raise fail(path, template.format(**rows.loc[line]), line)
+
+
+def _numeric_events(path: Path, df: pd.DataFrame) -> pd.DataFrame:
+    """The event columns as numbers; a missing or non-numeric value fails naming its line."""
+    out = df.loc[:, list(EVENT_COLUMNS)].copy()
+    for col in EVENT_COLUMNS:
+        out[col] = pd.to_numeric(df[col], errors="coerce")
+        missing = df[col].isna() & (col != "cue_off_s")  # empty for self-paced cues
+        unreadable = out[col].isna() & df[col].notna()
+        _first_bad(
+            path,
+            df,
+            [(missing, f"{col} is missing"), (unreadable, f"{col}: {{{col}!r}} is not a number")],
+        )
+    return out
+
+
+def _check_events(path: Path, ev: pd.DataFrame, targets: Collection[int] | None) -> None:
+    on, off, target, rep = (ev[c] for c in EVENT_COLUMNS)
+    rules = [
+        (~np.isfinite(on) | (on < 0), "cue_on_s {cue_on_s:g} is not a time >= 0 s"),
+        (
+            off.notna() & ~(off > on),
+            "cue_off_s {cue_off_s:g} s is not after cue_on_s {cue_on_s:g} s",
+        ),
+        (target != np.round(target), "target {target:g} is not a whole number"),
+        (rep != np.round(rep), "repetition {repetition:g} is not a whole number"),
+        (rep < 1, "repetition {repetition:g}: repetitions count from 1"),
+    ]
+    if targets is not None:
+        within = f"the protocol's targets ({target_range(targets)})"
+        rules.append((~target.isin(list(targets)), f"target {{target:g}} is not one of {within}"))
+    _first_bad(path, ev, rules)
+
+
+def read_events(
+    path: str | os.PathLike, *, targets: Collection[int] | None = None
+) -> pd.DataFrame | None:
+    """Read a cue-event sidecar; ``None`` when the file does not exist.
+
+    Every row is checked, and a bad one fails naming its line: times are numbers, cue_on_s
+    >= 0, cue_off_s (empty for self-paced cues) after cue_on_s, target and repetition whole
+    numbers, repetition >= 1 and, given ``targets`` (a protocol's target numbers), every
+    target one of them. The index is each row's line in the file (the header is line 1).
+    """
     path = Path(path)
     if not path.exists():
         return None
     try:
-        df = pd.read_csv(path)
+        df = pd.read_csv(path, skip_blank_lines=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as err:
         raise fail(path, f"unreadable events file: {err}") from err
+    df.columns = [str(c).strip() for c in df.columns]
     missing = [c for c in EVENT_COLUMNS if c not in df.columns]
     if missing:
         raise fail(path, f"missing event columns {missing}; expected {EVENT_COLUMNS}", 1)
-    for col in ("cue_on_s", "target", "repetition"):
-        if df[col].isna().any() or not pd.api.types.is_numeric_dtype(df[col]):
-            raise fail(path, f"column {col!r} must be numeric and complete")
-    return df.astype({"cue_on_s": float, "cue_off_s": float, "target": int, "repetition": int})
+    df.index = df.index + 2  # each row's line: blank lines were kept for the count
+    df = df[df.notna().any(axis=1)].rename_axis("line")
+    events = _numeric_events(path, df)
+    _check_events(path, events, targets)
+    return events.astype({"cue_on_s": float, "cue_off_s": float, "target": int, "repetition": int})
 
 
-def read_meta(path: str | os.PathLike) -> dict[str, Any]:
-    """Read a metadata sidecar; an empty dict when the file does not exist."""
-    path = Path(path)
-    if not path.exists():
-        return {}
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise fail(path, f"invalid JSON: {err.msg}", err.lineno) from err
-
-
-def check_sidecar_rate(
-    meta: dict[str, Any], *, meta_path: str | os.PathLike, source: str, data_rate_hz: float
+def check_cue_times(
+    path: str | os.PathLike, events: pd.DataFrame, *, time_s: tuple[float, float], source: str
 ) -> None:
-    """A sidecar's ``fs_hz`` must agree with the rate of the recording's own time stamps
-    (within 0.5 %): otherwise one of them is wrong, and which is unknown."""
-    stated = meta.get("fs_hz")
-    if stated is None:
-        return
-    try:
-        stated = float(stated)
-    except (TypeError, ValueError):
-        raise fail(meta_path, f"fs_hz {stated!r} is not a number") from None
-    if not abs(stated - data_rate_hz) <= 0.005 * data_rate_hz:
-        raise fail(
-            meta_path,
-            f"fs_hz is {stated:g} Hz, but the time stamps of {source} are at "
-            f"{data_rate_hz:g} Hz; correct the sidecar or the recording",
-        )
+    """Every cue of ``events`` (from :func:`read_events`) must fall inside the recording's
+    ``time_s`` span ``(first, last)``: cue times are on the recording's own clock."""
+    first, last = time_s
+    on = events["cue_on_s"]
+    clock = f"{source}; cue times are on the recording's clock"
+    _first_bad(
+        Path(path),
+        events,
+        [
+            (
+                on < first,
+                f"cue_on_s {{cue_on_s:g}} s is before the first frame ({first:g} s) of {clock}",
+            ),
+            (
+                on > last,
+                f"cue_on_s {{cue_on_s:g}} s is after the last frame ({last:g} s) of {clock}",
+            ),
+        ],
+    )
 
 
 def check_plain_rate(path: str | os.PathLike, samples: pd.DataFrame, fs_hz: float) -> None:
@@ -162,14 +220,19 @@ def write_recording(
     events: pd.DataFrame | None = None,
     meta: Mapping[str, Any] | None = None,
 ) -> None:
-    """Write a recording and its sidecars, each atomically."""
+    """Write a recording and its sidecars, each atomically; ``meta`` must pass the sidecar
+    schema (``io.sidecar``), so what the cohort and the DRL rollout write is readable."""
+    from synergy_elbow.io.sidecar import check_meta  # it imports this module
+
+    side = sidecar_paths(path)
+    if meta is not None:
+        check_meta(json.loads(json.dumps(meta)), path=side["meta"])
     tmp, target = atomic_path(path)
     try:
         samples.to_csv(tmp, index=False, float_format="%.6f")
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
-    side = sidecar_paths(path)
     if events is not None:
         write_text(events.loc[:, list(EVENT_COLUMNS)].to_csv(index=False), side["events"])
     if meta is not None:
