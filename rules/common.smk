@@ -35,10 +35,13 @@ wildcard_constraints:
 
 
 # Discovery: the cohort's recordings, or the folder's (synergy_elbow.dataset); it fails when
-# a study's protocol has too few subjects with elbow angles or a subject lacks a session.
+# a study's protocol has too few subjects with elbow angles or a subject lacks a session;
+# an entry of the folder it skips (a bad name, a broken link) is one warning line.
 DATASET = Dataset.of(config)
 for _note in DATASET.notes():
     logger.info(_note)
+for _warning in DATASET.warnings():
+    logger.warning(_warning)
 subjects = DATASET.subjects
 sessions = DATASET.sessions
 has_elbow = DATASET.has_elbow

@@ -23,7 +23,7 @@ from synergy_elbow.cohort.params import SESSIONS, CohortConfig
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import RecordingError, write_recording
 from synergy_elbow.io.export import angles_to_bvh
-from synergy_elbow.io.folder import discover, discover_recordings
+from synergy_elbow.io.folder import discover, discover_recordings, scan_folder
 from synergy_elbow.io.plain import PROTOCOL_TARGETS
 from synergy_elbow.io.sidecar import check_meta, check_sidecar_rate
 from synergy_elbow.movements import preprocess_recording
@@ -86,6 +86,9 @@ def folder(tmp_path_factory) -> Path:
                 events=(subject, session) != ("S02", "s2"),
             )
     (raw / "S01" / "notes.txt").write_text("not a recording")
+    (raw / "S 04").mkdir()  # skipped, with a warning at parse time
+    shutil.copy(raw / "S01" / "s1.bvh", raw / "S 04" / "s1.bvh")
+    (raw / "S01" / "s3.bvh").symlink_to(wd / "gone.bvh")
     # P2 records no head: without a head joint the importer gives arm angles only
     config = {
         "data": {
@@ -114,6 +117,40 @@ def test_discovery_skips_sidecars_and_refuses_ambiguous_sessions(tmp_path):
     (subject / "d2.bvh").write_text("x")
     with pytest.raises(RecordingError, match="two recordings of session 'd2'"):
         discover_recordings(tmp_path, "P1")
+
+
+def test_every_skipped_entry_is_named_once_with_why(tmp_path):
+    root = tmp_path / "P1"
+    good = root / "S01"
+    good.mkdir(parents=True)
+    for name in ("d1.csv", "d1.events.csv", ".hidden.csv", "notes.txt", "s 1.csv"):
+        (good / name).write_text("x")
+    (good / "d1.json").write_text("{}")
+    (good / "d2.bvh").symlink_to(tmp_path / "gone.bvh")
+    (good / "d3.csv").mkdir()
+    for name in ("S 04", "S\u00fc05", "S\u06606"):
+        (root / name).mkdir()
+        (root / name / "d1.csv").write_text("x")
+    (root / "S07").symlink_to(tmp_path / "gone")
+    (root / "d9.csv").write_text("x")
+    (root / ".git").mkdir()
+    (root / "README.md").write_text("x")
+    scan = scan_folder(tmp_path, "P1")
+    assert [(s, k) for s, k, _ in scan.recordings] == [("S01", "d1")]
+    why = {line.split(": skipped: ")[0]: line.split(": skipped: ")[1] for line in scan.skipped}
+    assert len(why) == len(scan.skipped) == 8
+    outside = "name has characters outside A-Z a-z 0-9 _ -"
+    assert why == {
+        str(good / "s 1.csv"): f"session {outside}: ' ' (U+0020)",
+        str(good / "d2.bvh"): "a broken symbolic link",
+        str(good / "d3.csv"): "not a regular file",
+        str(root / "S 04"): f"subject folder {outside}: ' ' (U+0020)",
+        str(root / "S\u00fc05"): f"subject folder {outside}: '\u00fc' (U+00FC)",
+        str(root / "S\u06606"): f"subject folder {outside}: '\u0660' (U+0660)",
+        str(root / "S07"): "a broken symbolic link",
+        str(root / "d9.csv"): "a recording outside a subject folder",
+    }
+    assert discover(tmp_path, "P1", options={}).skipped == tuple(scan.skipped)
 
 
 def _plain(path: Path, columns, meta=None) -> Path:
@@ -298,6 +335,8 @@ def test_dry_run_discovers_the_subjects(folder):
     jobs, text = planned(folder)
     assert jobs == {"preprocess_recording": 4, "average_movements": 2}
     assert "subject=S01" in text and "subject=S02" in text
+    assert "raw/P2/S 04: skipped: subject folder name has characters outside" in text
+    assert "raw/P2/S01/s3.bvh: skipped: a broken symbolic link" in text
 
 
 def test_real_preprocess_run_and_replanning(folder):

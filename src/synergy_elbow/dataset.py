@@ -81,6 +81,11 @@ class Dataset:
             for s, why in found.without_elbow.items()
         ]
 
+    def warnings(self) -> list[str]:
+        """Entries of a folder that discovery skipped, one line each naming it and why
+        (``rules/common.smk`` logs them at parse time)."""
+        return [line for found in self.protocols.values() for line in found.skipped]
+
     def recording(self, protocol: str, subject: str, session: str) -> dict[str, str]:
         """A recording and whichever sidecars it has (``recording``, ``events``, ``meta``):
         the cohort writes both, a folder may hold either."""
