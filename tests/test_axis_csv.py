@@ -181,6 +181,23 @@ def test_bad_files(tmp_path):
         tmp_path,
         r"column 'Hips-Wrotation' is neither the time nor",
     )
+    _bad(
+        good,
+        tmp_path,
+        r"a\.csv, line 3: column 'RightArm-Yrotation': 1e\+308 is beyond \+-10000 deg",
+        lambda t: _set_field(t, 3, "RightArm-Yrotation", "1e308"),
+    )
+    _bad(
+        good,
+        tmp_path,
+        r"a\.csv, line 1: column 'RightArm-Yrotation' appears twice in the header",
+        lambda t: t.replace("RightArm-Zrotation", " RightArm-Yrotation", 1),
+    )
+    _bad(
+        good.assign(Time=np.arange(5) * 1e-5),
+        tmp_path,
+        r"a\.csv: the median time step 1e-05 s is a rate of 100000 Hz, outside 1-10000 Hz",
+    )
     path = tmp_path / "e.csv"
     path.write_text("")
     with pytest.raises(RecordingError, match=r"e\.csv: empty file"):

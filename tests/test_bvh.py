@@ -255,6 +255,18 @@ BAD = {
         lambda t: t.replace("Frame Time: 0.008333", "Frame Time: -0.008"),
         r"Frame Time: -0.008, expected a positive",
     ),
+    "frame time too small": (
+        lambda t: t.replace("Frame Time: 0.008333", "Frame Time: 1e-9"),
+        r"r\.bvh, line \d+: Frame Time: 1e-9 s is a rate of 1e\+09 Hz, outside 1-10000 Hz",
+    ),
+    "frame time too large": (
+        lambda t: t.replace("Frame Time: 0.008333", "Frame Time: 2"),
+        r"line \d+: Frame Time: 2 s is a rate of 0\.5 Hz, outside 1-10000 Hz",
+    ),
+    "huge rotation": (
+        lambda t: t[: t.rstrip("\n").rindex(" ")] + " 1e308\n",
+        r"line \d+: LeftHandPinky3\.Zrotation: 1e\+308 is beyond \+-10000 deg",
+    ),
     "short frame": (
         lambda t: t[: t.rstrip("\n").rindex(" ")] + "\n",
         r"line \d+: 179 values on the frame, expected 180",

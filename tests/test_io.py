@@ -49,6 +49,17 @@ def test_crlf_and_spaces_are_accepted(tmp_path):
         ("time_s,elbow\n0,1\n", r"unknown columns \['elbow'\]"),
         ("time_s,sh_x\n0,1\n0,2\n", "not strictly increasing"),
         ("time_s,sh_x\n0,1\n0.01,2\n0.02,3\n", r"sampled at 100.00 Hz, expected 120 Hz"),
+        (
+            "time_s,el_x, el_x\n0,1,2\n",
+            r"r\.csv, line 1: column 'el_x' appears twice in the header \(fields 2 and 3",
+        ),
+        ("time_s,el_x,el_x\n0,1,2\n", r"line 1: column 'el_x' appears twice"),
+        (
+            "time_s,sh_x,el_y\n0,1,2\n0.008333,3,400\n",
+            r"r\.csv, line 3: column 'el_y': 400 is beyond \+-360 deg",
+        ),
+        ("time_s,sh_x\n0,1\n0.008333,-inf\n", r"line 3: column 'sh_x': -inf is beyond"),
+        ("time_s,sh_x\n0,1\ninf,2\n", r"line 3: time_s is missing or not finite"),
     ],
 )
 def test_bad_files_name_file_line_and_problem(tmp_path, text, pattern):
@@ -132,3 +143,12 @@ def test_cues_outside_the_recording_name_the_events_file_line_and_clock(tmp_path
         check_cue_times(path, read_events(path), time_s=(1000.0, 1030.0), source="s1.csv")
     with pytest.raises(RecordingError, match=r"line 2: cue_on_s 1003 s is after the last frame"):
         check_cue_times(path, read_events(path), time_s=(0.0, 30.0), source="s1.csv")
+
+
+def test_a_duplicated_column_fails_discovery_too(tmp_path):
+    from synergy_elbow.io import available_columns
+
+    path = tmp_path / "r.csv"
+    path.write_text("time_s,sh_x,el_x, el_x\n0,1,2,3\n")
+    with pytest.raises(RecordingError, match=r"r\.csv, line 1: column 'el_x' appears twice"):
+        available_columns(path)

@@ -23,7 +23,15 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from synergy_elbow.io.plain import _parse_numeric, _split_checked, fail
+from synergy_elbow.io.plain import (
+    MAX_ROTATION_DEG,
+    _parse_numeric,
+    _split_checked,
+    check_columns_bound,
+    check_header,
+    check_rate,
+    fail,
+)
 from synergy_elbow.io.skeleton import PN_PARENTS
 
 TIME_NAMES = ("time_s", "time", "time(second)", "time (s)", "time(s)")
@@ -138,11 +146,13 @@ def read_axis_csv(
     times = [c for c in df.columns if c.strip().lower() in TIME_NAMES]
     if len(times) != 1:
         raise fail(path, f"expected one time column (one of {TIME_NAMES}), found {times}", 1)
-    if len(set(df.columns)) != len(df.columns):
-        raise fail(path, "duplicated column names in the header", 1)
     rotations = _rotations(path, [c for c in df.columns if c != times[0]], parents)
     if not rotations:
         raise fail(path, "no joint rotation columns", 1)
+    columns = [c for axes in rotations.values() for c in axes.values()]
+    check_columns_bound(
+        path, df, columns, limit_deg=MAX_ROTATION_DEG, why="not a rotation in degrees"
+    )
     time_s = df[times[0]].to_numpy(dtype=float)
     _check_time(path, time_s)
     euler = {
@@ -161,6 +171,7 @@ def _check_time(path: Path, time_s: np.ndarray) -> None:
     if (steps <= 0).any():
         raise fail(path, "time is not strictly increasing", int(np.flatnonzero(steps <= 0)[0]) + 3)
     median = float(np.median(steps))
+    check_rate(path, 1.0 / median, f"the median time step {median:g} s", None)
     irregular = np.abs(steps / median - 1.0) > 0.05
     if irregular.any():
         row = int(np.flatnonzero(irregular)[0])
@@ -181,7 +192,9 @@ def header_columns(path: str | os.PathLike) -> list[str]:
     with open(path, encoding="utf-8-sig", errors="replace") as fh:
         first = fh.readline().strip()
     sep = "," if "," in first or "\t" not in first else "\t"
-    return [c.strip() for c in first.split(sep)] if first else []
+    names = first.split(sep) if first else []
+    check_header(path, names)
+    return [c.strip() for c in names]
 
 
 def as_frame(table: AxisCsv) -> pd.DataFrame:

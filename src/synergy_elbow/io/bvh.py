@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from synergy_elbow.io.plain import RecordingError, fail
+from synergy_elbow.io.plain import MAX_ROTATION_DEG, RecordingError, check_bound, check_rate, fail
 
 FloatArray = NDArray[np.float64]
 ROTATION_CHANNELS = {"xrotation": "X", "yrotation": "Y", "zrotation": "Z"}
@@ -286,6 +286,7 @@ def _frame_header(path: Path, lines: list[str], motion_line: int) -> tuple[int, 
         raise fail(path, f"Frame Time: {text!r} is not a number", tline) from None
     if not np.isfinite(dt) or dt <= 0:
         raise fail(path, f"Frame Time: {text}, expected a positive time in seconds", tline)
+    check_rate(path, 1.0 / dt, f"Frame Time: {text} s", tline)
     return n, dt, tline
 
 
@@ -335,6 +336,17 @@ def _frames(
         raise _bad_frame(path, body, channels) from None
     if values.shape[1] != len(channels) or not np.all(np.isfinite(values)):
         raise _bad_frame(path, body, channels)
+    rotation = [
+        i for i, c in enumerate(channels) if c.rsplit(".", 1)[-1].lower() in ROTATION_CHANNELS
+    ]
+    check_bound(
+        path,
+        values[:, rotation],
+        [channels[i] for i in rotation],
+        [number for number, _ in body],
+        limit_deg=MAX_ROTATION_DEG,
+        why="not a rotation in degrees",
+    )
     return values
 
 

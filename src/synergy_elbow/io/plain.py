@@ -15,7 +15,7 @@ same reader as a user's own.
 import io
 import json
 import os
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,14 @@ PROTOCOL_TARGETS: dict[str, tuple[int, ...]] = {p: tuple(range(1, 9)) for p in (
 """Each protocol's target numbers (SPEC §3: eight targets each, numbered as the synthetic
 cohort's layouts in ``cohort/geometry.py``); cue events and sidecar ``targets`` name only
 these."""
+MAX_ANGLE_DEG = 360.0
+"""Largest plain-CSV angle magnitude: SPEC §2 angles in degrees, beyond a full turn none is
+physical (a radian export, a sentinel like -9999 or a unit slip)."""
+MAX_ROTATION_DEG = 1e4
+"""Largest BVH / Axis Neuron rotation channel magnitude: exporters may unwrap a joint past
++-180 deg, but tens of turns are no rotation (1e308 once came through as an angle)."""
+RATE_RANGE_HZ = (1.0, 10_000.0)
+"""Frame rates a recording can be resampled from to the pipeline rate."""
 
 
 class RecordingError(ValueError):
@@ -49,12 +57,72 @@ def sidecar_paths(path: str | os.PathLike) -> dict[str, Path]:
     return {"events": Path(f"{stem}.events.csv"), "meta": Path(f"{stem}.json")}
 
 
+def check_header(path: os.PathLike | str, names: list[str]) -> None:
+    """Column names must be unique once their spaces are stripped (``el_x`` and `` el_x``
+    are one column twice)."""
+    seen: dict[str, int] = {}
+    for number, name in enumerate(names, start=1):
+        key = name.strip()
+        if key in seen:
+            raise fail(
+                path,
+                f"column {key!r} appears twice in the header (fields {seen[key]} and {number}, "
+                "spaces stripped)",
+                1,
+            )
+        seen[key] = number
+
+
+def check_bound(
+    path: os.PathLike | str,
+    values: np.ndarray,
+    names: Sequence[str],
+    lines: Sequence[int],
+    *,
+    limit_deg: float,
+    why: str,
+) -> None:
+    """The first value (row by row) beyond +-``limit_deg`` or infinite fails, naming its
+    line (``lines[row]``) and its column (``names[column]``); NaN is missing, not beyond."""
+    hits = np.argwhere(np.abs(values) > limit_deg)
+    if len(hits):
+        row, column = (int(i) for i in hits[0])
+        raise fail(
+            path,
+            f"{names[column]}: {values[row, column]:g} is beyond +-{limit_deg:g} deg ({why})",
+            lines[row],
+        )
+
+
+def check_columns_bound(
+    path: os.PathLike | str, table: pd.DataFrame, columns: list[str], *, limit_deg: float, why: str
+) -> None:
+    """:func:`check_bound` on a CSV's columns (row ``i`` is on line ``i + 2``)."""
+    values = table[columns].to_numpy(dtype=float)
+    names = [f"column {c!r}" for c in columns]
+    lines = range(2, len(table) + 2)
+    check_bound(path, values, names, lines, limit_deg=limit_deg, why=why)
+
+
+def check_rate(path: os.PathLike | str, rate_hz: float, what: str, line: int | None) -> None:
+    """A source frame rate must be one the resampler can start from (:data:`RATE_RANGE_HZ`)."""
+    low, high = RATE_RANGE_HZ
+    if not low <= rate_hz <= high:
+        raise fail(
+            path,
+            f"{what} is a rate of {rate_hz:g} Hz, outside {low:g}-{high:g} Hz "
+            "(not a motion-capture frame rate)",
+            line,
+        )
+
+
 def _split_checked(path: Path, text: str) -> list[str]:
     lines = text.replace("\r\n", "\n").split("\n")
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines or not lines[0].strip():
         raise fail(path, "empty file: expected a header line starting with time_s")
+    check_header(path, lines[0].split(","))
     n_fields = lines[0].count(",") + 1
     for number, line in enumerate(lines[1:], start=2):
         if line.count(",") + 1 != n_fields:
@@ -93,11 +161,11 @@ def read_plain_csv(path: str | os.PathLike) -> pd.DataFrame:
     unknown = [c for c in df.columns if c != "time_s" and c not in ANGLE_COLUMNS]
     if unknown:
         raise fail(path, f"unknown columns {unknown}; expected time_s and {ANGLE_COLUMNS}", 1)
-    if len(set(df.columns)) != len(df.columns):
-        raise fail(path, "duplicated column names in the header", 1)
-    if df["time_s"].isna().any():
-        row = int(np.flatnonzero(df["time_s"].isna().to_numpy())[0])
-        raise fail(path, "time_s is missing", row + 2)
+    if not np.isfinite(df["time_s"]).all():
+        row = int(np.flatnonzero(~np.isfinite(df["time_s"].to_numpy()))[0])
+        raise fail(path, "time_s is missing or not finite", row + 2)
+    angles = [c for c in df.columns if c != "time_s"]
+    check_columns_bound(path, df, angles, limit_deg=MAX_ANGLE_DEG, why="SPEC §2 angles are degrees")
     return df
 
 
