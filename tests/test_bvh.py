@@ -322,3 +322,32 @@ def test_missing_file(tmp_path):
 def test_unknown_option_is_a_type_error(tmp_path):
     with pytest.raises(TypeError, match="unknown options"):
         load_recording(_write(tmp_path, _good()), trunk="Spine3")
+
+
+# --- arm labels ------------------------------------------------------------------------------
+
+
+def _mirrored_labels(text: str) -> str:
+    """The same file with every Left and Right label swapped (the arms' geometry kept)."""
+    return text.replace("Right", "\0").replace("Left", "Right").replace("\0", "Left")
+
+
+@pytest.mark.filterwarnings("ignore:Gimbal lock")
+def test_swapped_arm_labels_are_caught_in_the_rest_pose(tmp_path):
+    from synergy_elbow.io import available_columns
+
+    good = angles_to_bvh(_angles(6), frame_time_s=1 / 120)
+    path = _write(tmp_path, _mirrored_labels(good))
+    lines = [t.strip() for t in _mirrored_labels(good).split("\n")]
+    line = lines.index("JOINT RightArm") + 1
+    pattern = (
+        rf"r\.bvh, line {line}: joint 'RightArm' \(data\.importer\.upper_arm_joint\) sits on "
+        r"the body's left in the rest pose: the OFFSETs from 'Spine3' to it sum to X = \+18.*"
+        r"The Left/Right arm labels look swapped.*data\.importer\.check_arm_side: false"
+    )
+    with pytest.raises(RecordingError, match=pattern):
+        load_recording(path)
+    with pytest.raises(RecordingError, match=pattern):
+        available_columns(path)  # discovery: the dry run fails already
+    assert list(load_recording(path, check_arm_side=False).columns) == ["time_s", *ANGLES]
+    assert available_columns(_write(tmp_path, good, "ok.bvh")) == list(ANGLES)

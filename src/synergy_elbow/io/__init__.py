@@ -29,7 +29,7 @@ from synergy_elbow.io.axis_csv import (
     looks_like_axis_csv,
     read_axis_csv,
 )
-from synergy_elbow.io.bvh import BvhMotion, read_bvh, read_hierarchy
+from synergy_elbow.io.bvh import BvhMotion, Joint, read_bvh, read_hierarchy, rest_position
 from synergy_elbow.io.plain import (
     EVENT_COLUMNS,
     RecordingError,
@@ -59,7 +59,15 @@ __all__ = [
 
 RECORDING_SUFFIXES = (".csv", ".bvh")
 _JOINT_OPTIONS = {f"{f.name}_joint": f.name for f in fields(JointNames)}
-_OPTIONS = {"fs_hz", "resample", "length_unit_m", "columns", "parents", *_JOINT_OPTIONS}
+_OPTIONS = {
+    "fs_hz",
+    "resample",
+    "length_unit_m",
+    "columns",
+    "parents",
+    "check_arm_side",
+    *_JOINT_OPTIONS,
+}
 
 
 def recording_format(path: str | os.PathLike) -> str:
@@ -117,6 +125,26 @@ def _check_joints(path: Path, source: BvhMotion | AxisCsv, names: JointNames) ->
         if absent:
             raise fail(path, f"missing joint {absent[0]!r} on the chain from {ref!r} to {joint!r}")
     return names
+
+
+def check_arm_side(path: Path, joints: dict[str, Joint], names: JointNames) -> None:
+    """The configured (right) upper arm must sit on the body's right in the rest pose: its
+    OFFSET chain from the trunk joint points along the BVH frame's lateral axis to the right
+    (Perception Neuron: -X; thorax Z = right, ``BVH_TO_THORAX``). On the left, the file's
+    Left/Right labels look swapped and the importer would read the other arm."""
+    offset = rest_position(joints, names.upper_arm) - rest_position(joints, names.trunk)
+    right = float((BVH_TO_THORAX @ offset)[2])
+    if right > 0:
+        return
+    raise fail(
+        path,
+        f"joint {names.upper_arm!r} (data.importer.upper_arm_joint) sits on the body's "
+        f"{'left' if right < 0 else 'midline'} in the rest pose: the OFFSETs from "
+        f"{names.trunk!r} to it sum to X = {offset[0]:+g}, and the right is -X (Perception "
+        "Neuron). The Left/Right arm labels look swapped; for a skeleton mirrored on purpose "
+        "set data.importer.check_arm_side: false",
+        joints[names.upper_arm].line,
+    )
 
 
 def _some(source: BvhMotion | AxisCsv) -> str:
@@ -201,7 +229,8 @@ def load_recording(path: str | os.PathLike, /, **options: Any) -> pd.DataFrame:
     [RightForeArm], ``hand_joint`` [RightHand], ``head_joint`` [Head, None = no head],
     ``fingertip_joint`` [RightHandMiddle3]; ``length_unit_m`` of BVH offsets [0.01];
     ``parents`` joint -> parent for a CSV of another skeleton [Perception Neuron];
-    ``columns`` to keep [all the file provides]. The plain CSV must already be at
+    ``columns`` to keep [all the file provides]; ``check_arm_side`` that a BVH's upper arm
+    sits on the body's right in the rest pose [True]. The plain CSV must already be at
     ``fs_hz``; BVH and Axis Neuron CSV exports are resampled to it. ``DataFrame.attrs``
     carries ``format``, ``source_fs_hz`` and, for BVH, ``segments`` (lengths in metres).
     """
@@ -222,6 +251,8 @@ def load_recording(path: str | os.PathLike, /, **options: Any) -> pd.DataFrame:
             source = read_axis_csv(path, parents=options.get("parents"))
             fs_in = _nominal_rate(1.0 / frame_rate_hz(source), fs_hz)
         names = _check_joints(path, source, _joint_names(options))
+        if isinstance(source, BvhMotion) and options.get("check_arm_side", True):
+            check_arm_side(path, source.joints, names)
         df = _angles(
             source, names, fs_in_hz=fs_in, fs_hz=fs_hz, method=options.get("resample", "poly")
         )
@@ -243,12 +274,15 @@ def available_columns(path: str | os.PathLike, /, **options: Any) -> list[str]:
     if kind == "plain":
         return [c for c in header_columns(path) if c in ANGLE_COLUMNS]
     names = _joint_names(options)
+    joints = read_hierarchy(path) if kind == "bvh" else {}
     if kind == "bvh":
-        present = set(read_hierarchy(path))
+        present = set(joints)
     else:
         cols = [c for c in header_columns(path)]
         present = {c.split("-")[0].split(":")[-1].strip() for c in cols}
     if not all(j in present for j in names.required()):
         return []
+    if joints and options.get("check_arm_side", True):
+        check_arm_side(path, joints, names)
     out = list(SHOULDER + ELBOW)
     return out + list(HEAD) if names.head in present else out

@@ -15,7 +15,7 @@ channel where the joint has one. Global rotation ``G = G_parent @ R_local``; pos
 
 import io
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -362,6 +362,17 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
     channels = [f"{j.name}.{c}" for j in h.joints.values() for c in j.channels]
     values = _frames(path, lines, time_line, n, channels, frames_line)
     return BvhMotion(str(path), h.joints, dt, values)
+
+
+def rest_position(joints: Mapping[str, Joint], name: str) -> FloatArray:
+    """A joint's position in the rest pose (every rotation zero, the BVH T-pose): the sum of
+    the OFFSETs from the root down to it, file units, BVH world frame."""
+    total = np.zeros(3)
+    current: str | None = name
+    while current is not None:
+        total += np.asarray(joints[current].offset, dtype=float)
+        current = joints[current].parent
+    return total
 
 
 def read_hierarchy(path: str | os.PathLike) -> dict[str, Joint]:
