@@ -6,11 +6,10 @@ import pytest
 from pydantic import ValidationError
 
 from synergy_elbow.closed_loop.figures import conditions_table
-from synergy_elbow.closed_loop.run import configs, episode_rng, run_subject
+from synergy_elbow.closed_loop.run import configs, episode_noise, run_subject, sources
 from synergy_elbow.closed_loop.sim import (
     IntactElbow,
     LockedElbow,
-    ProsthesisElbow,
     TaskConfig,
     reversals,
     run_episode,
@@ -40,44 +39,70 @@ def user():
 def _episodes(user, make_source, targets=range(1, 9)):
     rows = []
     for target in targets:
-        rng = episode_rng(SEED, "S01", target, 1)
-        found, _ = run_episode(user, make_source(), target, control=CONTROL, task=TASK, rng=rng)
+        noise = episode_noise(SEED, "S01", target, 1)
+        found, _ = run_episode(user, make_source(), target, control=CONTROL, task=TASK, noise=noise)
         rows.append({"target": target, **found})
     return pd.DataFrame(rows).set_index("target")
 
 
-def test_fingertip_of_the_mujoco_arm_is_the_kinematics_fingertip(user):
+def _condition(user, name, tau_s=0.1):
+    """A condition's elbow source exactly as the workflow builds it."""
+    return sources(user, {}, live_cfg=None, control=CONTROL, task=TASK, tau_s=tau_s)[name]
+
+
+def test_fingertip_of_the_mujoco_arm_is_the_kinematics_fingertip_at_many_poses(user):
     from synergy_elbow.kinematics import fingertip
 
-    shoulder, elbow = user.rest()
-    angles = dict(zip(("sh_x", "sh_y", "sh_z"), shoulder, strict=True))
-    angles |= {"el_x": elbow[0], "el_y": elbow[1]}
-    np.testing.assert_allclose(
-        user.tip(shoulder, elbow), fingertip(angles, user.traits.segments), atol=1e-6
-    )
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        angles = {j: float(rng.uniform(*user.range_deg[j])) for j in user.range_deg}
+        shoulder = np.array([angles[j] for j in ("sh_x", "sh_y", "sh_z")])
+        elbow = np.array([angles["el_x"], angles["el_y"]])
+        expected = fingertip(
+            {k: angles[k] for k in ("sh_x", "sh_y", "sh_z", "el_x", "el_y")}, user.traits.segments
+        )
+        np.testing.assert_allclose(user.tip(shoulder, elbow), expected, atol=1e-6)
 
 
-def test_intact_user_reaches_every_target(user):
+def test_intact_user_reaches_every_target_in_about_the_planned_time(user):
     intact = _episodes(user, lambda: IntactElbow(user))
     assert intact["touched"].all()
-    assert (intact["movement_time_s"] < TASK.time_limit_s).all()
     assert (intact["path_ratio"] < 1.3).all()
+    # a corrective re-plan continues the movement under way, so the touch comes between
+    # the planned path's entry into the radius and just after its end (the old re-plans,
+    # restarting from rest, took about twice the planned time)
+    from scipy.optimize import brentq
+
+    from synergy_elbow.closed_loop.user import min_jerk
+
+    for target, row in intact.iterrows():
+        d = float(np.linalg.norm(user.targets[target] - user.rest_tip))
+        tau = brentq(lambda x: min_jerk(x) - (1 - TASK.radius_m / d), 0.0, 1.0)
+        entry_s, end_s = tau * row["planned_time_s"], row["planned_time_s"]
+        assert entry_s - 0.05 < row["movement_time_s"] < end_s + 0.1, (target, entry_s, end_s)
 
 
-def test_an_oracle_prosthesis_reaches_what_intact_reaches(user):
-    def oracle(tau_s):
-        def command(shoulder, head, planned):
-            return user.intact_elbow(planned)
-
-        src = ProsthesisElbow(command, tau_s=tau_s)
-        src.proprioceptive = True
-        return src
-
+def test_the_oracle_on_the_models_path_reaches_every_target(user):
+    """A perfect predictor through the models' path (seen with the visual delay, the
+    actuator lag): the simulator must let it touch every target before any model is
+    judged (it touched 4 of 8 when re-plans restarted from rest)."""
+    oracle = _episodes(user, lambda: _condition(user, "oracle"))
+    assert oracle["touched"].all()
+    assert not _condition(user, "oracle").proprioceptive
     intact = _episodes(user, lambda: IntactElbow(user))
-    exact = _episodes(user, lambda: oracle(0.0))
-    pd.testing.assert_frame_equal(exact, intact)
-    lagged = _episodes(user, lambda: oracle(0.1))
-    assert lagged["touched"].tolist() == intact["touched"].tolist()
+    assert (oracle["movement_time_s"] >= intact["movement_time_s"] - 1e-9).all()
+
+
+def test_every_condition_shares_the_users_noise(user, tmp_path):
+    """The reach durations and the motor noise are the same draws in every condition; a
+    predictor's sensor noise comes from its own stream."""
+    a, b = episode_noise(SEED, "S01", 3, 1), episode_noise(SEED, "S01", 3, 1)
+    b.sensor.standard_normal(10_000)  # a predictor streamed many frames
+    np.testing.assert_array_equal(a.motor.standard_normal(30), b.motor.standard_normal(30))
+    np.testing.assert_array_equal(a.timing.random(3), b.timing.random(3))
+    runs = _tiny_run(user, tmp_path, task=TaskConfig(time_limit_s=1.0, return_limit_s=0.5))
+    planned = runs.pivot(index="target", columns="condition", values="planned_time_s")
+    assert planned.nunique(axis=1).eq(1).all(), planned
 
 
 def test_locked_elbow_fails_the_targets_it_cannot_reach(user):
@@ -92,7 +117,7 @@ def test_locked_elbow_fails_the_targets_it_cannot_reach(user):
     assert (locked["closest_m"] > TASK.radius_m).all()
 
 
-def test_same_seed_same_episodes(user, tmp_path):
+def _tiny_run(user, tmp_path, *, task):
     spec = ModelSpec(kind="cnn_lstm", n_inputs=3, n_outputs=2, conv_channels=4, lstm_hidden=8)
     scaling = pd.DataFrame(
         {
@@ -105,25 +130,26 @@ def test_same_seed_same_episodes(user, tmp_path):
     save_model(tmp_path / "m.pt", build_model(spec, seed=0), spec, extra)
     export_torchscript(tmp_path / "m.pt", tmp_path / "m.ts")
     exports = {"tiny": load_realtime(tmp_path / "m.ts")}
+    return run_subject(
+        user,
+        "S01",
+        exports,
+        live_cfg=None,
+        control=CONTROL,
+        task=task,
+        tau_s=0.1,
+        repetitions=1,
+        seed=SEED,
+    )["episodes"]
+
+
+def test_same_seed_same_episodes(user, tmp_path):
     task = TaskConfig(time_limit_s=1.0, return_limit_s=0.5)
-    runs = [
-        run_subject(
-            user,
-            "S01",
-            exports,
-            live_cfg=None,
-            control=CONTROL,
-            task=task,
-            tau_s=0.1,
-            repetitions=1,
-            seed=SEED,
-        )["episodes"]
-        for _ in range(2)
-    ]
+    runs = [_tiny_run(user, tmp_path, task=task) for _ in range(2)]
     pd.testing.assert_frame_equal(runs[0], runs[1])
-    assert set(runs[0]["condition"]) == {"intact", "locked", "tiny"}
+    assert set(runs[0]["condition"]) == {"intact", "oracle", "locked", "tiny"}
     table = conditions_table(runs[0])
-    assert table["condition"].tolist() == ["intact", "tiny", "locked"]
+    assert table["condition"].tolist() == ["intact", "oracle", "tiny", "locked"]
     intact = runs[0][runs[0]["condition"] == "intact"]
     assert (intact["shoulder_excursion_deg"] == 0).all()
 

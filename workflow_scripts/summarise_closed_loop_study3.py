@@ -39,7 +39,7 @@ def main(smk) -> None:
     segments = None if cfg.synthetic else segments_of(meta)
     user = make_user(cfg.cohort, smk.params.seed, who, segments)
     plot_paths(frames, user.targets, out.paths, subject=who)
-    shown = ["intact", "locked"] + ([best_model(table)] if best_model(table) else [])
+    shown = ["intact", "oracle", "locked"] + ([best_model(table)] if best_model(table) else [])
     first = frames[frames["repetition"] == 1]
     renderer = animate(first, user, shown, out.animation, out.still, fps=cfg.animation_fps)
     text = summary_markdown(

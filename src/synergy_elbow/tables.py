@@ -462,7 +462,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "closed_loop_episodes",
-            1,
+            2,
             {
                 "condition": "str",
                 "subject": "str",
@@ -476,6 +476,7 @@ SCHEMAS: dict[str, Schema] = {
                 "shoulder_excursion_deg": "float",
                 "elbow_reversals": "int",
                 "settled": "bool",
+                "planned_time_s": "float",
             },
             description="one closed-loop episode (rest, target, rest) per condition, subject, "
             "target and repetition",

@@ -7,17 +7,17 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from synergy_elbow.closed_loop.sim import BASELINES, ORACLE_MIN_PCT
 from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User
 from synergy_elbow.drl.arm import JOINTS
 
 log = logging.getLogger(__name__)
-FIXED = ("intact", "locked")
 
 
 def condition_order(conditions: Sequence[str]) -> list[str]:
-    """intact, the exports in their order, locked."""
-    rest = [c for c in dict.fromkeys(conditions) if c not in FIXED]
-    return ["intact", *rest, "locked"]
+    """intact, oracle, the exports in their order, locked (those present)."""
+    rest = [c for c in dict.fromkeys(conditions) if c not in BASELINES]
+    return [c for c in ("intact", "oracle", *rest, "locked") if c in set(conditions)]
 
 
 def conditions_table(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -40,13 +40,15 @@ def conditions_table(episodes: pd.DataFrame) -> pd.DataFrame:
             "settled_pct": 100 * g["settled"].mean(),
         }
     )
+    oracle = out["success_pct"].get("oracle", np.nan)
+    out["gap_to_oracle_pct"] = out["success_pct"] - oracle
     order = condition_order(out.index)
     return out.loc[order].reset_index().rename(columns={"index": "condition"})
 
 
 def best_model(table: pd.DataFrame) -> str | None:
     """The export that touched most (ties: the shorter movement time)."""
-    models = table[~table["condition"].isin(FIXED)]
+    models = table[~table["condition"].isin(BASELINES)]
     if models.empty:
         return None
     ranked = models.sort_values(["touched", "movement_time_s"], ascending=[False, True])
@@ -280,12 +282,31 @@ def summary_markdown(
             f"{r.shoulder_excursion_deg:+.1f}° | {r.settled_pct:.0f} % |"
         )
     best = best_model(table)
-    intact = table.set_index("condition").loc["intact"]
+    by = table.set_index("condition")
+    intact, oracle = by.loc["intact"], by.loc["oracle"]
+    valid = oracle["success_pct"] >= ORACLE_MIN_PCT
     lines += [
         "",
         f"Intact touched {int(intact['touched'])} of {int(intact['episodes'])} (the upper "
         "bound of this user model); the locked elbow is the lower bound."
         + (f" The best export here is `{best}`." if best else ""),
+        "",
+        f"The oracle, a perfect predictor (the intact arm's elbow as the command) on the "
+        f"models' path (visual delay, actuator lag), touched {int(oracle['touched'])} of "
+        f"{int(oracle['episodes'])} ({oracle['success_pct']:.0f} %): "
+        + (
+            f"at least {ORACLE_MIN_PCT:.0f} %, so the simulated user can judge the models; a "
+            "model's gap to the oracle is its own cost:"
+            if valid
+            else f"**below {ORACLE_MIN_PCT:.0f} %: the simulated user, not the models, limits "
+            "these numbers; do not judge the models on them**. Gaps to the oracle:"
+        ),
+        "",
+        *[
+            f"- `{r.condition}`: {r.gap_to_oracle_pct:+.0f} percentage points"
+            for r in table.itertuples(index=False)
+            if r.condition not in BASELINES
+        ],
         "",
         f"The animation ({renderer}) shows one user reaching every target with the intact arm, "
         "the locked elbow and the best export side by side.",

@@ -1,4 +1,4 @@
-"""Every condition of the closed loop on one subject: intact, locked, each export."""
+"""Every condition of the closed loop on one subject: intact, oracle, locked, each export."""
 
 import logging
 import zlib
@@ -8,10 +8,13 @@ import numpy as np
 import pandas as pd
 
 from synergy_elbow.closed_loop.sim import (
+    BASELINES,
     IntactElbow,
     LiveElbow,
     LivePredictor,
     LockedElbow,
+    Noise,
+    OracleElbow,
     TaskConfig,
     run_episode,
 )
@@ -22,23 +25,30 @@ log = logging.getLogger(__name__)
 EPISODE_KEYS = ["condition", "subject", "target", "repetition"]
 
 
-def episode_rng(seed: int, subject: str, target: int, repetition: int) -> np.random.Generator:
-    """The same noise for every condition of one (subject, target, repetition): the
-    conditions differ only in the elbow."""
+def episode_noise(seed: int, subject: str, target: int, repetition: int) -> Noise:
+    """The same noise for every condition of one (subject, target, repetition), one stream
+    per source (motor, timing, sensor): the conditions differ only in the elbow, and a
+    condition that draws more of one kind (a predictor's sensor noise) leaves the others
+    as they are."""
     key = zlib.crc32(f"{seed}/closed_loop/{subject}/{target}/{repetition}".encode())
-    return np.random.default_rng(key)
+    motor, timing, sensor = (np.random.default_rng(s) for s in np.random.SeedSequence(key).spawn(3))
+    return Noise(motor=motor, timing=timing, sensor=sensor)
 
 
-def sources(user: User, exports: Mapping[str, tuple], *, live_cfg, control, task, tau_s, rng):
-    """``{condition: elbow source}``: intact, locked and one live prosthesis per export
-    (``exports``: name -> (module, meta)), under ``live_cfg`` or (None) each export's own
-    stored live rules, as the service would apply them."""
+def sources(user: User, exports: Mapping[str, tuple], *, live_cfg, control, task, tau_s):
+    """``{condition: elbow source}``: intact, oracle, locked and one live prosthesis per
+    export (``exports``: name -> (module, meta)), under ``live_cfg`` or (None) each export's
+    own stored live rules, as the service would apply them."""
     from synergy_elbow.realtime.live import live_config
 
-    out = {"intact": IntactElbow(user), "locked": LockedElbow()}
+    out = {
+        "intact": IntactElbow(user),
+        "oracle": OracleElbow(user, tau_s=tau_s),
+        "locked": LockedElbow(),
+    }
     for name, (module, meta) in exports.items():
         rules = live_cfg or live_config(meta)
-        predictor = LivePredictor(module, meta, rules, rng, control.sensor_noise_deg)
+        predictor = LivePredictor(module, meta, rules, control.sensor_noise_deg)
         out[name] = LiveElbow(predictor, tau_s=tau_s, warmup_s=task.warmup_s)
     return out
 
@@ -59,8 +69,8 @@ def run_subject(
     rows, frames = [], []
     for repetition in range(1, repetitions + 1):
         for target in sorted(user.targets):
-            for condition in ["intact", "locked", *exports]:
-                rng = episode_rng(seed, subject, target, repetition)
+            for condition in [*BASELINES, *exports]:
+                noise = episode_noise(seed, subject, target, repetition)
                 source = sources(
                     user,
                     {condition: exports[condition]} if condition in exports else {},
@@ -68,9 +78,10 @@ def run_subject(
                     control=control,
                     task=task,
                     tau_s=tau_s,
-                    rng=rng,
                 )[condition]
-                found, path = run_episode(user, source, target, control=control, task=task, rng=rng)
+                found, path = run_episode(
+                    user, source, target, control=control, task=task, noise=noise
+                )
                 keys = {
                     "condition": condition,
                     "subject": subject,

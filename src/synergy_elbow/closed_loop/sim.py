@@ -1,18 +1,24 @@
 """One closed-loop episode: from rest to a target and back, the elbow from its source.
 
 Sources of the elbow (``condition``): ``intact`` (the user's own arm: the cohort's
-redundancy resolution of the planned fingertip, felt without delay), ``locked`` (fixed at
-the rest angle, a passive prosthesis), and a prosthesis driven live by a predictor: every
-1/120 s the streamed shoulder (and head) angles go through the service's ``FrameHandler``
-(causal filter, 10-frame window, bad-frame rules, range-of-motion clamp) and the answer
-through a first-order actuator lag. The user sees the prosthesis only through the visual
-delay.
+redundancy resolution of the planned fingertip, felt without delay), ``oracle`` (that same
+elbow as a prosthesis's command, on the models' path: seen with the visual delay, through
+the actuator lag), ``locked`` (fixed at the rest angle, a passive prosthesis), and a
+prosthesis driven live by a predictor: every 1/120 s the streamed shoulder (and head)
+angles go through the service's ``FrameHandler`` (causal filter, 10-frame window, bad-frame
+rules, range-of-motion clamp) and the answer through the same first-order actuator lag. The
+user sees a prosthesis only through the visual delay.
+
+Every source of noise has its own random stream (:class:`Noise`): the motor noise of the
+shoulder steps, the reach durations and the sensor noise on the streamed angles, so every
+condition of one episode shares the user's noise draw for draw.
 """
 
 import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -32,6 +38,10 @@ from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import Frame
 
 FS_HZ = 120.0
+BASELINES = ("intact", "oracle", "locked")
+"""The conditions without a model (every run has them, before the exports)."""
+ORACLE_MIN_PCT = 99.0
+"""The oracle must touch this share of the targets before any model is judged."""
 
 
 @dataclass(frozen=True)
@@ -54,13 +64,27 @@ class TaskConfig:
     """Rest frames streamed to the predictor before the target appears, s."""
 
 
+class Noise(NamedTuple):
+    """One episode's random streams, one per source of noise (``run.episode_noise``)."""
+
+    motor: np.random.Generator
+    """Signal-dependent motor noise of the shoulder steps (three draws a frame)."""
+    timing: np.random.Generator
+    """The reach and return durations (one draw each)."""
+    sensor: np.random.Generator
+    """White noise on the angles a predictor is streamed (one draw per angle a frame)."""
+
+
 class Elbow:
     """An elbow source: ``reset`` at rest, then ``step`` once per frame."""
 
     proprioceptive = False
     """True: the user feels this elbow (no visual delay)."""
 
-    def reset(self, shoulder: FloatArray, head: FloatArray, elbow: FloatArray) -> None:
+    def reset(
+        self, shoulder: FloatArray, head: FloatArray, elbow: FloatArray, noise: Noise
+    ) -> None:
+        """At rest before the target appears (``noise``: the episode's streams)."""
         self.elbow = np.asarray(elbow, float).copy()
 
     def step(self, shoulder: FloatArray, head: FloatArray, planned: FloatArray) -> FloatArray:
@@ -102,27 +126,41 @@ class ProsthesisElbow(Elbow):
         return self.elbow
 
 
+class OracleElbow(ProsthesisElbow):
+    """A perfect predictor: the elbow the user's own arm would have now (the intact
+    condition's, for the planned fingertip) as the prosthesis's command, on exactly the
+    models' path: the same frame timing (the command of a frame from that frame's state),
+    the actuator lag, and seen only through the visual delay. The gap from it to a model
+    is that model's own cost."""
+
+    def __init__(self, user: User, *, tau_s: float) -> None:
+        super().__init__(lambda shoulder, head, planned: user.intact_elbow(planned), tau_s=tau_s)
+
+
 class LivePredictor:
     """The service's predictor on a simulated stream: the user's angles (plus the IMU's
     noise) in the model's column order, one frame per call."""
 
-    def __init__(self, module, meta, cfg: LiveConfig, rng: np.random.Generator, noise_deg: float):
+    def __init__(self, module, meta, cfg: LiveConfig, noise_deg: float):
         self.columns = list(meta["columns"])
         members = int(meta.get("members", 1))
         predictor = Predictor(
             module, n_inputs=len(self.columns), window=int(meta["window"]), members=members
         )
         self.handler = FrameHandler(predictor, cfg, outputs=tuple(meta.get("outputs", ELBOW)))
-        self.rng, self.noise = rng, noise_deg
+        self.noise = noise_deg
+        self.rng: np.random.Generator | None = None
         self.seq = 0
 
-    def reset(self) -> None:
+    def reset(self, rng: np.random.Generator) -> None:
+        """A new stream whose sensor noise comes from ``rng`` (the episode's sensor stream)."""
         self.handler.reset()
-        self.seq = 0
+        self.rng, self.seq = rng, 0
 
     def __call__(self, shoulder, head, planned):
         angles = dict(zip(SHOULDER_JOINTS, shoulder, strict=True))
         angles |= dict(zip(("hd_x", "hd_y", "hd_z"), head, strict=True))
+        assert self.rng is not None, "reset(rng) before the first frame"
         values = np.array(
             [angles[c] for c in self.columns]
         ) + self.noise * self.rng.standard_normal(len(self.columns))
@@ -138,9 +176,9 @@ class LiveElbow(ProsthesisElbow):
         super().__init__(predictor, tau_s=tau_s)
         self.predictor, self.warmup = predictor, int(round(warmup_s * FS_HZ))
 
-    def reset(self, shoulder, head, elbow):
-        super().reset(shoulder, head, elbow)
-        self.predictor.reset()
+    def reset(self, shoulder, head, elbow, noise):
+        super().reset(shoulder, head, elbow, noise)
+        self.predictor.reset(noise.sensor)
         for _ in range(self.warmup):  # the stream runs at rest before the target appears
             out = self.predictor(shoulder, head, None)
         if out is not None:
@@ -153,9 +191,10 @@ def _head_at(user: User, t: float, start: FloatArray, goal: FloatArray) -> Float
 
 
 def _phase(
-    user, source, planner, shoulder, elbow, head0, head1, *, control, task, rng, until, stop
+    user, source, planner, shoulder, elbow, head0, head1, *, control, task, noise, until, stop
 ):
-    """Simulate frames until ``until(t)``; returns the recorded rows and the final state."""
+    """Simulate frames until ``stop(t, tip)`` or ``until(t)`` of a frame at time ``t``;
+    returns the recorded rows (that frame the last) and the final state."""
     dt = 1.0 / FS_HZ
     delay = int(round(control.feedback_delay_s / dt))
     seen = deque([elbow.copy()] * (delay + 1), maxlen=delay + 1)
@@ -168,15 +207,22 @@ def _phase(
             last_plan = t
         planned, velocity = planner.at(t, dt)
         command = velocity + control.gain_per_s * (planned - estimate)
-        shoulder = shoulder_step(user, shoulder, elbow_seen, command, cfg=control, dt=dt, rng=rng)
+        shoulder = shoulder_step(
+            user, shoulder, elbow_seen, command, cfg=control, dt=dt, rng=noise.motor
+        )
         head = _head_at(user, t, head0, head1)
         elbow = np.asarray(source.step(shoulder, head, planned), float).copy()
         seen.append(elbow)
         tip = user.tip(shoulder, elbow)
         rows.append((t, *shoulder, *elbow, *head, *tip, *planned))
-        t += dt
         if stop(t, tip) or until(t):
             return rows, shoulder, elbow
+        t += dt
+
+
+def _last_before(t: float, limit_s: float) -> bool:
+    """Whether a frame at ``t`` is the last one before ``limit_s`` (frames at k / 120 s)."""
+    return t + 1.0 / FS_HZ >= limit_s - 1e-9
 
 
 COLUMNS = [
@@ -205,17 +251,20 @@ def run_episode(
     *,
     control: ControlConfig,
     task: TaskConfig,
-    rng: np.random.Generator,
+    noise: Noise,
 ) -> tuple[dict, pd.DataFrame]:
     """Rest -> target -> rest; the episode's measures and its frames (``phase`` reach or
     return)."""
     shoulder, elbow = user.rest()
     neutral, look = user.head(None), user.head(user.targets[target])
-    source.reset(shoulder, neutral, elbow)
+    source.reset(shoulder, neutral, elbow, noise)
     elbow = source.elbow.copy()
     start = user.tip(shoulder, elbow)
     goal = user.targets[target]
-    planner = Planner(start, goal, user.reach_time(float(np.linalg.norm(goal - start)), rng))
+    # the duration is the task's (rest to target), the same in every condition; a
+    # prosthesis whose rest elbow differs starts the same plan from where its hand is
+    duration = user.reach_time(float(np.linalg.norm(goal - user.rest_tip)), noise.timing)
+    planner = Planner(start, goal, duration)
     touched: list[float] = []
 
     def touch(t, tip):
@@ -233,15 +282,15 @@ def run_episode(
         look,
         control=control,
         task=task,
-        rng=rng,
-        until=lambda t: t >= task.time_limit_s,
+        noise=noise,
+        until=lambda t: _last_before(t, task.time_limit_s),
         stop=touch,
     )
     rest_tip = user.rest_tip
     back = Planner(
         user.tip(shoulder, elbow),
         rest_tip,
-        user.reach_time(float(np.linalg.norm(goal - rest_tip)), rng),
+        user.reach_time(float(np.linalg.norm(goal - rest_tip)), noise.timing),
     )
     ret, _, _ = _phase(
         user,
@@ -253,8 +302,8 @@ def run_episode(
         neutral,
         control=control,
         task=task,
-        rng=rng,
-        until=lambda t: t >= min(back.end_s + 0.3, task.return_limit_s),
+        noise=noise,
+        until=lambda t: _last_before(t, min(back.end_s + 0.3, task.return_limit_s)),
         stop=lambda t, tip: False,
     )
     frames = pd.concat(
@@ -264,7 +313,8 @@ def run_episode(
         ],
         ignore_index=True,
     )
-    return measures(frames, start, goal, touched[0] if touched else None, task=task), frames
+    found = measures(frames, start, goal, touched[0] if touched else None, task=task)
+    return {**found, "planned_time_s": float(planner.end_s)}, frames
 
 
 def measures(

@@ -132,27 +132,62 @@ def min_jerk(tau: float) -> float:
 
 
 class Planner:
-    """Minimum-jerk fingertip plans, re-planned from the (delayed) view of the arm."""
+    """Minimum-jerk fingertip plans, re-planned from the (delayed) view of the arm.
+
+    A plan is the quintic of least jerk between two states (position, velocity,
+    acceleration): from rest to the goal at rest at first (Flash & Hogan 1985), and at each
+    re-plan from the fingertip where it is seen, **with the plan's current velocity and
+    acceleration**, to the goal at rest: a corrective sub-movement that continues the one
+    under way rather than restarting from rest (the superposition of sub-movements of Flash
+    & Henis 1991; closed-loop reaching as superposed minimum-jerk sub-movements, Liao &
+    Kirsch 2014)."""
 
     def __init__(self, start: FloatArray, goal: FloatArray, duration_s: float) -> None:
         self.goal = np.asarray(goal, float)
         self.end_s = duration_s
-        self._from(np.asarray(start, float), 0.0, duration_s)
+        zero = np.zeros_like(self.goal)
+        self._from(np.asarray(start, float), zero, zero, 0.0, duration_s)
 
-    def _from(self, start: FloatArray, t0: float, duration: float) -> None:
-        self.start, self.t0, self.duration = start, t0, max(duration, 1e-3)
+    def _from(self, p0: FloatArray, v0: FloatArray, a0: FloatArray, t0: float, T: float) -> None:
+        """The quintic from (p0, v0, a0) at ``t0`` to (goal, 0, 0) ``T`` later, in the
+        normalised time tau = (t - t0) / T: p = p0 + V tau + A/2 tau^2 + c3 tau^3 + c4 tau^4
+        + c5 tau^5 with V = v0 T and A = a0 T^2."""
+        self.t0, self.T = t0, max(T, 1e-3)
+        d, V, A = self.goal - p0, v0 * self.T, a0 * self.T**2
+        self._c = (
+            p0,
+            V,
+            A / 2,
+            10 * d - 6 * V - 1.5 * A,
+            -15 * d + 8 * V + 1.5 * A,
+            6 * d - 3 * V - 0.5 * A,
+        )
+
+    def state(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Planned position, velocity and acceleration at ``t`` (at rest at the goal after
+        the plan's end)."""
+        tau = (t - self.t0) / self.T
+        if tau >= 1.0:
+            zero = np.zeros_like(self.goal)
+            return self.goal.copy(), zero, zero.copy()
+        tau = max(tau, 0.0)
+        p0, V, A2, c3, c4, c5 = self._c
+        pos = p0 + tau * (V + tau * (A2 + tau * (c3 + tau * (c4 + tau * c5))))
+        vel = V + tau * (2 * A2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
+        acc = 2 * A2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
+        return pos, vel / self.T, acc / self.T**2
 
     def replan(self, seen: FloatArray, t: float, *, min_s: float) -> None:
-        """A new plan from where the fingertip is seen to the goal, ending at the original
-        end time, or after ``min_s`` for a correction after it."""
-        self._from(np.asarray(seen, float), t, max(self.end_s - t, min_s))
+        """A new sub-movement from where the fingertip is seen, at the plan's velocity and
+        acceleration now, to the goal, ending at the original end time, or after ``min_s``
+        for a correction after it."""
+        _, v, a = self.state(t)
+        self._from(np.asarray(seen, float), v, a, t, max(self.end_s - t, min_s))
 
     def at(self, t: float, dt: float) -> tuple[FloatArray, FloatArray]:
         """Planned position and velocity at ``t``."""
-        tau = (t - self.t0) / self.duration
-        s0, s1 = min_jerk(tau), min_jerk(tau + dt / self.duration)
-        delta = self.goal - self.start
-        return self.start + s0 * delta, (s1 - s0) * delta / dt
+        pos, vel, _ = self.state(t)
+        return pos, vel
 
 
 def shoulder_step(
