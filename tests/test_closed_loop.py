@@ -10,16 +10,18 @@ from synergy_elbow.closed_loop.run import configs, episode_noise, run_subject, s
 from synergy_elbow.closed_loop.sim import (
     IntactElbow,
     LockedElbow,
-    TaskConfig,
     reversals,
     run_episode,
 )
 from synergy_elbow.closed_loop.slices import (
+    EPISODE_ONLY,
     ClosedLoopStudy3Slice,
+    ControlConfig,
     EpisodeConfig,
     SummariseClosedLoopStudy3Slice,
+    TaskConfig,
 )
-from synergy_elbow.closed_loop.user import ControlConfig, make_user
+from synergy_elbow.closed_loop.user import make_user
 from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.config import ClosedLoopConfig, validate_config
 from synergy_elbow.models import ModelSpec, build_model
@@ -76,8 +78,8 @@ def test_intact_user_reaches_every_target_in_about_the_planned_time(user):
     from synergy_elbow.closed_loop.user import min_jerk
 
     for target, row in intact.iterrows():
-        d = float(np.linalg.norm(user.targets[target] - user.rest_tip))
-        tau = brentq(lambda x: min_jerk(x) - (1 - TASK.radius_m / d), 0.0, 1.0)
+        share = 1 - TASK.radius_m / float(np.linalg.norm(user.targets[target] - user.rest_tip))
+        tau = brentq(lambda x, share=share: min_jerk(x) - share, 0.0, 1.0)
         entry_s, end_s = tau * row["planned_time_s"], row["planned_time_s"]
         assert entry_s - 0.05 < row["movement_time_s"] < end_s + 0.1, (target, entry_s, end_s)
 
@@ -202,3 +204,24 @@ def test_episodes_read_the_closed_loop_config_but_not_whom_to_animate():
     assert control == ControlConfig(feedback_delay_s=0.1)
     assert task == TaskConfig(radius_m=0.05, hold_s=1.0)
     assert type(task.hold_s) is float and tau_s == 0.1
+
+
+def test_every_episode_setting_has_one_definition_and_a_reader():
+    """The models are cut from the config's own fields (same defaults, bounds); together
+    with the two episode-only keys they are every key the episodes read, so a renamed or
+    new key cannot fall back to a second default or go unread."""
+    fields = set(ControlConfig.model_fields) | set(TaskConfig.model_fields) - {"radius_m"}
+    assert fields | set(EPISODE_ONLY) == set(EpisodeConfig.model_fields)
+    for name, field in ControlConfig.model_fields.items():
+        source = ClosedLoopConfig.model_fields[name]
+        assert (field.default, field.metadata, field.description) == (
+            source.default,
+            source.metadata,
+            source.description,
+        )
+    with pytest.raises(ValidationError, match="extra"):
+        ControlConfig(feedback_delay=0.1)
+    from synergy_elbow.config import part_of
+
+    with pytest.raises(TypeError, match="hold"):  # a key renamed in the config
+        part_of("TaskConfig", ClosedLoopConfig, keep=("hold", "swing_deg"))

@@ -47,7 +47,11 @@ def part_of(
 ) -> type[BaseModel]:
     """A model with some of ``source``'s fields, their definitions (types, bounds,
     descriptions) copied rather than written twice: ``keep`` (in ``source``'s order) or all
-    but ``drop``. Strict and frozen, or built on ``base``."""
+    but ``drop``. Strict and frozen, or built on ``base``. A name ``source`` does not have
+    is an error (a renamed field must not silently drop out)."""
+    unknown = sorted((set(keep or ()) | set(drop)) - set(source.model_fields))
+    if unknown:
+        raise TypeError(f"part_of({name!r}): {source.__name__} has no fields {unknown}")
     fields = {
         k: (f.annotation, f)
         for k, f in source.model_fields.items()

@@ -15,11 +15,10 @@ from synergy_elbow.closed_loop.sim import (
     LockedElbow,
     Noise,
     OracleElbow,
-    TaskConfig,
     run_episode,
 )
-from synergy_elbow.closed_loop.slices import ClosedLoopStudy3Slice
-from synergy_elbow.closed_loop.user import ControlConfig, User
+from synergy_elbow.closed_loop.slices import ClosedLoopStudy3Slice, ControlConfig, TaskConfig
+from synergy_elbow.closed_loop.user import User
 
 log = logging.getLogger(__name__)
 EPISODE_KEYS = ["condition", "subject", "target", "repetition"]
@@ -103,11 +102,10 @@ def run_subject(
 
 def configs(cfg: ClosedLoopStudy3Slice) -> tuple[ControlConfig, TaskConfig, float]:
     """The motor-control model, the task and the actuator lag from ``study3.closed_loop``
-    (and the touch radius)."""
+    (and the touch radius): each field read from the slice by name, so a key missing there
+    fails here instead of falling back to a second default."""
     c = cfg.closed_loop.model_dump()
-    control = ControlConfig(**{k: c[k] for k in ControlConfig.__dataclass_fields__ if k in c})
-    task = TaskConfig(
-        radius_m=float(cfg.radius_m),
-        **{k: c[k] for k in TaskConfig.__dataclass_fields__ if k in c and k != "radius_m"},
-    )
+    control = ControlConfig.model_validate({k: c[k] for k in ControlConfig.model_fields})
+    task_keys = [k for k in TaskConfig.model_fields if k != "radius_m"]
+    task = TaskConfig.model_validate({"radius_m": cfg.radius_m, **{k: c[k] for k in task_keys}})
     return control, task, float(c["actuator_tau_s"])

@@ -17,16 +17,15 @@ condition of one episode shares the user's noise draw for draw.
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 
 from synergy_elbow.angles import ELBOW
+from synergy_elbow.closed_loop.slices import ControlConfig, TaskConfig
 from synergy_elbow.closed_loop.user import (
     SHOULDER_JOINTS,
-    ControlConfig,
     FloatArray,
     Planner,
     User,
@@ -42,26 +41,6 @@ BASELINES = ("intact", "oracle", "locked")
 """The conditions without a model (every run has them, before the exports)."""
 ORACLE_MIN_PCT = 99.0
 """The oracle must touch this share of the targets before any model is judged."""
-
-
-@dataclass(frozen=True)
-class TaskConfig:
-    """The P3 task as the closed loop runs it."""
-
-    radius_m: float = 0.05
-    """Touched: the fingertip within this distance of the target centre, m."""
-    time_limit_s: float = 4.0
-    """A reach that has not touched by then has failed, s."""
-    hold_s: float = 0.25
-    """Time at the target after the touch before the return, s."""
-    return_limit_s: float = 3.0
-    """Longest return to rest, s."""
-    settle_window_s: float = 1.0
-    """Window at the end of the reach in which the loop must not oscillate, s."""
-    swing_deg: float = 0.5
-    """Oscillation: back-and-forth swings of an elbow DOF larger than this, deg."""
-    warmup_s: float = 0.5
-    """Rest frames streamed to the predictor before the target appears, s."""
 
 
 class Noise(NamedTuple):

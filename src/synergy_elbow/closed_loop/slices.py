@@ -8,10 +8,10 @@ keywords: ``synthetic``, ``exports`` (every export, the ensemble last) and
 
 from typing import Any
 
-from pydantic import Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.config import ClosedLoopConfig, RuleSlice, part_of
+from synergy_elbow.config import ClosedLoopConfig, RuleSlice, Study3Config, part_of
 
 Raw = dict[str, Any]
 
@@ -23,6 +23,47 @@ EpisodeConfig = part_of(
     module=__name__,
     doc="``study3.closed_loop`` without whom to simulate and the animation: what the "
     "episodes read (its fields, types and descriptions).",
+)
+
+
+_CONTROL = (
+    "feedback_delay_s",
+    "replan_s",
+    "gain_per_s",
+    "damping_m",
+    "max_speed_deg_s",
+    "min_correction_s",
+    "motor_noise",
+    "sensor_noise_deg",
+)
+_TASK = ("time_limit_s", "hold_s", "return_limit_s", "settle_window_s", "swing_deg", "warmup_s")
+EPISODE_ONLY = ("repetitions", "actuator_tau_s")
+"""The episode keys neither model holds: how many episodes, and the prosthesis's motor."""
+
+ControlConfig = part_of(
+    "ControlConfig",
+    ClosedLoopConfig,
+    keep=_CONTROL,
+    module=__name__,
+    doc="The user's motor-control model (docs/closed_loop.md gives the sources): "
+    "``study3.closed_loop``'s fields, one definition.",
+)
+
+
+class _Touch(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    radius_m: float = Study3Config.model_fields["touch_radius_m"]
+
+
+TaskConfig = part_of(
+    "TaskConfig",
+    ClosedLoopConfig,
+    keep=_TASK,
+    base=_Touch,
+    module=__name__,
+    doc="The P3 task as the closed loop runs it: ``study3.closed_loop``'s fields and "
+    "``study3.touch_radius_m``, one definition.",
 )
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import SHOULDER
+from synergy_elbow.closed_loop.slices import ControlConfig
 from synergy_elbow.cohort.geometry import layout_p3, p3_rest_angles
 from synergy_elbow.cohort.head import head_posture
 from synergy_elbow.cohort.params import CohortConfig
@@ -27,28 +28,6 @@ from synergy_elbow.drl.arm import JOINTS, ArmConfig, build_mjcf
 
 FloatArray = NDArray[np.float64]
 SHOULDER_JOINTS = SHOULDER
-
-
-@dataclass(frozen=True)
-class ControlConfig:
-    """The user's motor-control model (docs/closed_loop.md gives the sources)."""
-
-    feedback_delay_s: float = 0.12
-    """Visual delay: the user sees the prosthesis as it was this long ago (100-150 ms)."""
-    replan_s: float = 0.1
-    """Interval of visually guided re-planning (intermittent corrections, ~10 Hz)."""
-    gain_per_s: float = 4.0
-    """Feedback gain pulling the estimated fingertip onto the plan, 1/s."""
-    damping_m: float = 0.05
-    """Damped-least-squares damping of the shoulder Jacobian, m."""
-    max_speed_deg_s: float = 180.0
-    """Shoulder angular speed limit per joint, deg/s."""
-    min_correction_s: float = 0.3
-    """Shortest duration of a re-planned (corrective) movement, s."""
-    motor_noise: float = 0.05
-    """Signal-dependent motor noise: SD of a joint step as a fraction of its size."""
-    sensor_noise_deg: float = 0.1
-    """White noise on the streamed angles (the cohort's IMU jitter), deg."""
 
 
 @dataclass
