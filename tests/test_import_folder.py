@@ -19,12 +19,11 @@ from workflow_helpers import snakemake
 
 from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.cohort import generate_recording
-from synergy_elbow.cohort.params import SESSIONS, CohortConfig
+from synergy_elbow.cohort.params import PROTOCOL_TARGETS, SESSIONS, CohortConfig
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import RecordingError, write_recording
 from synergy_elbow.io.export import angles_to_bvh
 from synergy_elbow.io.folder import discover, discover_recordings, scan_folder
-from synergy_elbow.io.plain import PROTOCOL_TARGETS
 from synergy_elbow.io.sidecar import check_meta, check_sidecar_rate
 from synergy_elbow.movements import preprocess_recording
 from synergy_elbow.preprocess import (
@@ -39,6 +38,7 @@ from synergy_elbow.targets import TargetError, assign_targets
 COHORT = CohortConfig(
     subjects={"P1": 0, "P2": 2, "P3": 0}, amputees={"P1": 0, "P2": 0, "P3": 0}, p2_repetitions=1
 )
+TARGETS = PROTOCOL_TARGETS["P1"]  # every protocol's: 1-8
 SEGMENT = {
     "threshold_frac": 0.05,
     "min_speed_deg_s": 10.0,
@@ -150,7 +150,7 @@ def test_every_skipped_entry_is_named_once_with_why(tmp_path):
         str(root / "S07"): "a broken symbolic link",
         str(root / "d9.csv"): "a recording outside a subject folder",
     }
-    assert discover(tmp_path, "P1", options={}).skipped == tuple(scan.skipped)
+    assert discover(tmp_path, "P1", options={}, targets=TARGETS).skipped == tuple(scan.skipped)
 
 
 def _plain(path: Path, columns, meta=None) -> Path:
@@ -171,7 +171,7 @@ def test_only_a_flagged_or_elbowless_subject_counts_as_an_amputee(tmp_path):
     _plain(tmp_path / "P1/S02/d1.csv", arm, meta={"amputee": True})
     _plain(tmp_path / "P1/S03/d1.csv", arm[:3])
     _plain(tmp_path / "P1/S03/d2.csv", arm[:3])
-    found = discover(tmp_path, "P1", options={})
+    found = discover(tmp_path, "P1", options={}, targets=TARGETS)
     assert found.subjects() == ["S01", "S02", "S03"]
     assert set(found.without_elbow) == {"S02", "S03"}
     assert "amputee" in found.without_elbow["S02"] and "no elbow" in found.without_elbow["S03"]
@@ -182,13 +182,13 @@ def test_an_empty_file_or_a_false_amputee_flag_fails_naming_the_files(tmp_path):
     empty.parent.mkdir(parents=True)
     empty.write_text("")
     with pytest.raises(RecordingError, match=re.escape(f"{empty}: empty file")):
-        discover(tmp_path, "P1", options={})
+        discover(tmp_path, "P1", options={}, targets=TARGETS)
     empty.unlink()
     path = _plain(tmp_path / "P1/S01/d1.csv", ["sh_x", "sh_y", "sh_z"], meta={"amputee": False})
     with pytest.raises(
         RecordingError, match=rf"{re.escape(str(path))}: no elbow columns.*d1\.json"
     ):
-        discover(tmp_path, "P1", options={})
+        discover(tmp_path, "P1", options={}, targets=TARGETS)
 
 
 # --- the sidecar schema: one reader for discovery and preprocessing ---------------------------
@@ -234,7 +234,7 @@ def test_a_bad_sidecar_fails_discovery_naming_the_file_and_the_key(tmp_path, cas
     meta = recording.with_suffix(".json")
     meta.write_text(text)
     with pytest.raises(RecordingError, match=rf"^{re.escape(str(meta))}: {pattern}"):
-        discover(tmp_path, "P1", options={})
+        discover(tmp_path, "P1", options={}, targets=TARGETS)
 
 
 @pytest.mark.parametrize("case", ["amputee yes", "a typo", "a target as text"])
@@ -251,6 +251,7 @@ def test_preprocessing_reads_the_sidecar_as_discovery_does(tmp_path, case):
             cfg=PRE,
             importer={},
             required=ARM,
+            targets=TARGETS,
             meta_path=str(path.with_suffix(".json")),
         )
 
@@ -274,6 +275,7 @@ def test_a_recording_whose_clock_starts_late_takes_cues_on_that_clock(tmp_path):
         "cfg": PRE,
         "importer": {},
         "required": ARM,
+        "targets": TARGETS,
         "events_path": str(path.with_suffix(".events.csv")),
     }
     with pytest.raises(

@@ -7,6 +7,7 @@ if __name__ == "__main__":  # run by Snakemake: in the warm job server, if one i
 
 import logging
 
+from synergy_elbow.cohort.params import PROTOCOL_TARGETS
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.movements import preprocess_recording
 from synergy_elbow.slices import PreprocessRecordingSlice
@@ -26,6 +27,7 @@ def main(smk) -> None:
         cfg=cfg,
         importer=dict(getattr(smk.params, "importer", None) or {}),
         required=smk.params.required,
+        targets=PROTOCOL_TARGETS[w.protocol],
         events_path=events_path,
         meta_path=getattr(smk.input, "meta", None),
     )

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from synergy_elbow.angles import ELBOW, SHOULDER
-from synergy_elbow.cohort.params import SESSIONS, CohortConfig, subject_ids
+from synergy_elbow.cohort.params import PROTOCOL_TARGETS, SESSIONS, CohortConfig, subject_ids
 from synergy_elbow.io.folder import Discovered, discover, load_options
 
 # subjects with elbow angles a study needs on its protocol (study 2 compares two people)
@@ -42,7 +42,10 @@ class Dataset:
             found = {p: _cohort(folder, cohort, p) for p in data["protocols"]}
         else:
             options = load_options(data["importer"])
-            found = {p: discover(folder, p, options=options) for p in data["protocols"]}
+            found = {
+                p: discover(folder, p, options=options, targets=PROTOCOL_TARGETS[p])
+                for p in data["protocols"]
+            }
         columns: dict[str, list[str]] = {}
         columns.setdefault(config["study2"]["protocol"], []).extend(
             config["study2"]["input_columns"]

@@ -3,7 +3,7 @@ any format, check it, low-pass filter it, segment it into movements and, where n
 were recorded, find each movement's target from where the fingertip turned round."""
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,7 +12,7 @@ import pandas as pd
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.io import load_recording, read_events, read_meta
 from synergy_elbow.io.folder import load_options
-from synergy_elbow.io.plain import PROTOCOL_TARGETS, check_cue_times
+from synergy_elbow.io.plain import check_cue_times
 from synergy_elbow.io.sidecar import check_sidecar_rate
 from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.slices import PreprocessRecordingSlice
@@ -44,7 +44,7 @@ def _targets(
 
 
 def _events(
-    path: str | None, clean: pd.DataFrame, *, targets: Sequence[int], source: str
+    path: str | None, clean: pd.DataFrame, *, targets: Collection[int], source: str
 ) -> pd.DataFrame | None:
     """The cue events of a checked recording, each cue inside its time span."""
     if not path:
@@ -63,16 +63,17 @@ def preprocess_recording(
     cfg: PreprocessRecordingSlice,
     importer: Mapping[str, Any],
     required: Sequence[str],
+    targets: Collection[int],
     events_path: str | None = None,
     meta_path: str | None = None,
 ) -> Preprocessed:
     """The movements of the recording ``source``: ``cfg`` is the rule's ``preprocess``
     config slice, ``importer`` the ``data.importer`` slice, ``required`` the columns the
-    recording must have. With ``events_path`` (cue events) the movements are cut at the
-    cues; with a sidecar ``meta_path`` its rate is checked against the time stamps, an
-    amputee's elbow columns are dropped and, without cues, targets are placed. ``keys``
-    (protocol, subject, session) become the first columns."""
-    targets = PROTOCOL_TARGETS[keys["protocol"]]
+    recording must have, ``targets`` the protocol's target numbers (the only ones cue
+    events and the sidecar's ``targets`` may name). With ``events_path`` (cue events) the
+    movements are cut at the cues; with a sidecar ``meta_path`` its rate is checked against
+    the time stamps, an amputee's elbow columns are dropped and, without cues, targets are
+    placed. ``keys`` (protocol, subject, session) become the first columns."""
     meta = read_meta(meta_path, targets=targets) if meta_path else {}
     raw = load_recording(source, fs_hz=cfg.fs_hz, **load_options(importer))
     if meta:

@@ -10,13 +10,13 @@ name, a broken link, not a regular file) is skipped with a warning line naming i
 
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.io.plain import PROTOCOL_TARGETS, RecordingError, sidecar_paths
+from synergy_elbow.io.plain import RecordingError, sidecar_paths
 from synergy_elbow.io.sidecar import read_meta
 
 NAME = re.compile(r"[A-Za-z0-9_-]+")  # whole names (fullmatch): the wildcard constraints
@@ -148,14 +148,21 @@ def _elbow_columns(path: str, options: Mapping[str, Any]) -> list[str]:
     return [c for c in ELBOW if c in columns]
 
 
-def discover(folder: str | os.PathLike, protocol: str, *, options: Mapping[str, Any]) -> Discovered:
+def discover(
+    folder: str | os.PathLike,
+    protocol: str,
+    *,
+    options: Mapping[str, Any],
+    targets: Collection[int],
+) -> Discovered:
     """The recordings of ``protocol`` and the subjects without elbow angles.
 
     A subject has none only when a sidecar says ``"amputee": true`` or when every one of
     its sessions lacks both elbow columns; a subject with elbow data in some session is
     able-bodied, and a session missing a column fails its own check, naming the column.
     A sidecar that says ``"amputee": false`` on a session without elbow columns is an error
-    naming both files.
+    naming both files. Every sidecar is read (``io.sidecar``), ``targets`` being the
+    protocol's target numbers (``cohort.params.PROTOCOL_TARGETS``).
     """
     listing = scan_folder(folder, protocol)
     files = {(s, k): p for s, k, p in listing.recordings}
@@ -166,7 +173,7 @@ def discover(folder: str | os.PathLike, protocol: str, *, options: Mapping[str, 
         lacking = []
         for path in paths:
             meta_path = sidecar_paths(path)["meta"]
-            amputee = read_meta(meta_path, targets=PROTOCOL_TARGETS[protocol]).get("amputee")
+            amputee = read_meta(meta_path, targets=targets).get("amputee")
             elbow = _elbow_columns(path, options)
             if amputee is True:
                 flagged.append(path)

@@ -26,10 +26,6 @@ from synergy_elbow.angles import ANGLE_COLUMNS
 from synergy_elbow.tables import atomic_path, write_text
 
 EVENT_COLUMNS = ("cue_on_s", "cue_off_s", "target", "repetition")
-PROTOCOL_TARGETS: dict[str, tuple[int, ...]] = {p: tuple(range(1, 9)) for p in ("P1", "P2", "P3")}
-"""Each protocol's target numbers (SPEC §3: eight targets each, numbered as the synthetic
-cohort's layouts in ``cohort/geometry.py``); cue events and sidecar ``targets`` name only
-these."""
 MAX_ANGLE_DEG = 360.0
 """Largest plain-CSV angle magnitude: SPEC §2 angles in degrees, beyond a full turn none is
 physical (a radian export, a sentinel like -9999 or a unit slip)."""
