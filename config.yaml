@@ -178,6 +178,8 @@ data:
     resample: "poly"
     # without cue events: a reach end farther than this from every target gets no target, m; null = always the nearest
     max_target_distance_m: null
+    # a BVH's upper_arm_joint must sit on the body's right (-X) of trunk_joint in the rest pose, else its Left/Right labels look swapped and the file is refused; false = a skeleton mirrored on purpose (docs/importing.md)
+    check_arm_side: true
 # SPEC §4 preprocessing
 preprocess:
   # pipeline sampling rate, Hz (SPEC §2: 120)

@@ -112,3 +112,17 @@ def test_the_largest_seed_every_consumer_takes_is_accepted():
     np.random.seed(MAX_SEED)  # what SB3's set_random_seed does with it
     with pytest.raises(ValueError):
         np.random.seed(MAX_SEED + 1)
+
+
+def test_the_arm_side_check_is_an_importer_option():
+    from synergy_elbow.io import load_recording
+    from synergy_elbow.io.folder import load_options
+
+    options = load_options(validate_config({})["data"]["importer"])
+    assert options["check_arm_side"] is True
+    off = load_options(
+        validate_config({"data": {"importer": {"check_arm_side": False}}})["data"]["importer"]
+    )
+    assert off["check_arm_side"] is False
+    with pytest.raises(TypeError, match="unknown options"):  # load_recording knows the key
+        load_recording("none.csv", check_arm_sides=False)

@@ -117,6 +117,12 @@ class ImportConfig(_Strict):
         description="without cue events: a reach end farther than this from every target "
         "gets no target, m; null = always the nearest",
     )
+    check_arm_side: bool = Field(
+        True,
+        description="a BVH's upper_arm_joint must sit on the body's right (-X) of "
+        "trunk_joint in the rest pose, else its Left/Right labels look swapped and the file "
+        "is refused; false = a skeleton mirrored on purpose (docs/importing.md)",
+    )
 
 
 class DataConfig(_Strict):
