@@ -287,14 +287,13 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     need = {"condition", "subject", "target", "repetition", "touched", "movement_time_s"}
     assert need | {"shoulder_excursion_deg"} <= set(episodes.columns)
     exports = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "g_6dof_ensemble"}
-    assert set(episodes["condition"]) == {"intact", "locked"} | exports
+    assert set(episodes["condition"]) == {"intact", "oracle", "locked"} | exports
     assert set(episodes["subject"]) == {"A01"}  # the tiny config simulates one user
     per = episodes.groupby("condition").size()
     assert (per == 8).all()  # targets x 1 repetition
-    intact = episodes[episodes["condition"] == "intact"]
-    assert (
-        intact["touched"].all() and not episodes[episodes["condition"] == "locked"]["touched"].any()
-    )
+    touched = episodes.groupby("condition")["touched"]
+    assert touched.all()["intact"] and touched.all()["oracle"]  # the simulator can judge
+    assert not touched.any()["locked"]
     assert (folder / "reaching.gif").stat().st_size > 20_000
     assert "all 8 touched" in (folder / "summary.md").read_text()
 
