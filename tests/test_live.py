@@ -413,39 +413,27 @@ def _stall_first(monkeypatch, release: threading.Event) -> None:
     monkeypatch.setattr(Service, "handle", stalled)
 
 
-def test_kernel_drops_are_counted(models, monkeypatch):
+@pytest.mark.parametrize("stop", [False, True], ids=["served", "stopped"])
+def test_every_datagram_is_accounted_for(models, monkeypatch, stop):
+    """20,000 datagrams flooded into a stalled service: the kernel drops what the receive
+    buffer cannot hold; served, the service then reads the rest; stopped while stalled (as
+    SIGTERM's handler does), it drains and counts the queued ones. Either way datagrams
+    seen, drained and dropped by the kernel add up to those sent, in the summary too."""
     release = threading.Event()
     _stall_first(monkeypatch, release)
+    n = 20_000
     with udp_service(models["single"]) as (service, sink):
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        n = 20_000
-        for _ in range(n):
-            sender.sendto(b"junk", service.address)
-        release.set()
-        time.sleep(2.5)
-        sender.close()
-        seen = service.stats.datagrams
-    assert service.stats.kernel_drops > 0
-    assert seen + service.stats.kernel_drops == n
-
-
-def test_flood_then_stop_accounts_for_every_datagram(models, monkeypatch):
-    """SIGTERM's stop flag while a backlog is queued: the queued datagrams are drained and
-    counted, so datagrams seen, drained and dropped by the kernel add up to those sent."""
-    release = threading.Event()
-    _stall_first(monkeypatch, release)
-    with udp_service(models["single"]) as (service, sink):
-        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        n = 20_000
         for i in range(n):
             sender.sendto(format_frame(i, i / 120, (1.0, 2.0, 3.0)), service.address)
-        service.stop.set()  # as the signal handler does
+        if stop:
+            service.stop.set()
         release.set()
+        if not stop:
+            _drained(service)
         sender.close()
-    stats = service.stats
-    assert stats.drained > 0 and stats.kernel_drops > 0
-    assert stats.datagrams + stats.drained + stats.kernel_drops == n
-    summary = stats.summary()
+    summary = service.stats.summary()
+    assert summary["kernel_drops"] > 0 and (summary["drained"] > 0) == stop
     assert summary["datagrams"] + summary["drained"] + summary["kernel_drops"] == n
 
 
