@@ -480,6 +480,18 @@ study3:
     motor_noise: 0.05
     # white noise on the streamed angles (IMU jitter), deg
     sensor_noise_deg: 0.1
+    # a seated trunk (flexion, lateral bending, axial rotation about the hip) moves the shoulder's base; false: the shoulder's base is fixed
+    trunk: true
+    # trunk ranges, deg: flexion (forward +), lateral bending (to the right +), axial rotation (right shoulder forward +); within seated thoracolumbar ranges (docs/closed_loop.md)
+    trunk_range_deg: {"tr_flex": [-10.0, 40.0], "tr_bend": [-25.0, 25.0], "tr_rot": [-35.0, 35.0]}
+    # trunk angular speed limit per DOF, deg/s
+    trunk_max_speed_deg_s: 60.0
+    # multiplier of the trunk's effort weight (1: the kinetic-energy metric of the segments, docs/closed_loop.md)
+    trunk_effort: 1.0
+    # rate at which the trunk returns upright where the task leaves it free (null space of the fingertip), 1/s
+    posture_per_s: 1.0
+    # step of the user's internal model of a prosthetic elbow (normalised LMS, per frame; 0: no learning, the elbow believed fixed), docs/closed_loop.md
+    learning_rate: 0.003
     # first-order lag of the prosthetic elbow's motor, s (0: none)
     actuator_tau_s: 0.1
     # a reach not touched by then failed, s

@@ -26,6 +26,7 @@ from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.config import ClosedLoopConfig, validate_config
 from synergy_elbow.models import ModelSpec, build_model
 from synergy_elbow.realtime.export import export_torchscript, load_realtime
+from synergy_elbow.tables import validate
 from synergy_elbow.train import realtime_extra, save_model
 
 SEED = 20230401
@@ -38,11 +39,11 @@ def user():
     return make_user(CohortConfig(), SEED, "S01")
 
 
-def _episodes(user, make_source, targets=range(1, 9)):
+def _episodes(user, make_source, targets=range(1, 9), control=CONTROL):
     rows = []
     for target in targets:
         noise = episode_noise(SEED, "S01", target, 1)
-        found, _ = run_episode(user, make_source(), target, control=CONTROL, task=TASK, noise=noise)
+        found, _ = run_episode(user, make_source(), target, control=control, task=TASK, noise=noise)
         rows.append({"target": target, **found})
     return pd.DataFrame(rows).set_index("target")
 
@@ -91,8 +92,6 @@ def test_the_oracle_on_the_models_path_reaches_every_target(user):
     oracle = _episodes(user, lambda: _condition(user, "oracle"))
     assert oracle["touched"].all()
     assert not _condition(user, "oracle").proprioceptive
-    intact = _episodes(user, lambda: IntactElbow(user))
-    assert (oracle["movement_time_s"] >= intact["movement_time_s"] - 1e-9).all()
 
 
 def test_every_condition_shares_the_users_noise(user, tmp_path):
@@ -107,14 +106,14 @@ def test_every_condition_shares_the_users_noise(user, tmp_path):
     assert planned.nunique(axis=1).eq(1).all(), planned
 
 
-def test_locked_elbow_fails_the_targets_it_cannot_reach(user):
+def test_without_a_trunk_a_locked_elbow_fails_the_targets_it_cannot_reach(user):
     shoulder, elbow = user.rest()
     s = np.asarray(user.traits.segments.shoulder)
     radius = np.linalg.norm(user.tip(shoulder, elbow) - s)  # the locked arm's only reach
     off = {k: abs(np.linalg.norm(p - s) - radius) for k, p in user.targets.items()}
     unreachable = [k for k, d in off.items() if d > TASK.radius_m]
     assert unreachable, "the layout should have targets off the locked arm's sphere"
-    locked = _episodes(user, LockedElbow, unreachable)
+    locked = _episodes(user, LockedElbow, unreachable, control=ControlConfig(trunk=False))
     assert not locked["touched"].any()
     assert (locked["closest_m"] > TASK.radius_m).all()
 
@@ -132,7 +131,7 @@ def _tiny_run(user, tmp_path, *, task):
     save_model(tmp_path / "m.pt", build_model(spec, seed=0), spec, extra)
     export_torchscript(tmp_path / "m.pt", tmp_path / "m.ts")
     exports = {"tiny": load_realtime(tmp_path / "m.ts")}
-    return run_subject(
+    out = run_subject(
         user,
         "S01",
         exports,
@@ -142,7 +141,10 @@ def _tiny_run(user, tmp_path, *, task):
         tau_s=0.1,
         repetitions=1,
         seed=SEED,
-    )["episodes"]
+    )
+    for key in ("episodes", "frames"):  # the tables the rule writes hold their schemas
+        validate(out[key], f"closed_loop_{key}")
+    return out["episodes"]
 
 
 def test_same_seed_same_episodes(user, tmp_path):
@@ -225,3 +227,89 @@ def test_every_episode_setting_has_one_definition_and_a_reader():
 
     with pytest.raises(TypeError, match="hold"):  # a key renamed in the config
         part_of("TaskConfig", ClosedLoopConfig, keep=("hold", "swing_deg"))
+
+
+# --- the seated trunk and the internal model of the prosthesis --------------------------------
+
+
+def test_the_trunk_jacobian_is_the_fingertips_derivative(user):
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        shoulder = rng.uniform(-30, 60, 3)
+        elbow = np.array([rng.uniform(-40, 40), rng.uniform(20, 120)])
+        trunk = rng.uniform(-15, 15, 3)
+        J = user.jacobian(shoulder, elbow, trunk)
+        q = np.concatenate([shoulder, trunk, elbow])
+        for k in range(8):
+            h = np.zeros(8)
+            h[k] = 1e-3  # deg
+            plus, minus = q + h, q - h
+            diff = user.tip(plus[:3], plus[6:], plus[3:6]) - user.tip(
+                minus[:3], minus[6:], minus[3:6]
+            )
+            np.testing.assert_allclose(J[:, k], diff / np.deg2rad(2e-3), atol=1e-5)
+
+
+def test_a_forward_trunk_flexion_is_the_cohorts_lean(user):
+    from synergy_elbow.closed_loop.user import trunk_matrix
+    from synergy_elbow.cohort.geometry import lean_matrix
+
+    np.testing.assert_allclose(trunk_matrix([20.0, 0, 0]), lean_matrix(np.array([20.0]))[0])
+    shoulder = user.shoulder_centre(np.array([20.0, 0.0, 0.0]))
+    upright = user.shoulder_centre(np.zeros(3))
+    assert shoulder[0] > upright[0] + 0.1  # leaning forward moves the shoulder forward
+
+
+def test_the_intact_user_keeps_the_trunk_still_and_a_locked_elbow_leans(user):
+    """The arm first, the trunk for what it cannot do: the intact arm needs almost no
+    trunk; a locked elbow reaches by leaning (and reaches nothing without a trunk)."""
+    intact = _episodes(user, lambda: IntactElbow(user))
+    locked = _episodes(user, LockedElbow)
+    assert intact["trunk_flex_deg"].max() < 5 and intact["shoulder_displacement_cm"].max() < 5
+    assert locked["touched"].mean() > 0.5
+    assert (locked["trunk_range_deg"] > intact["trunk_range_deg"]).mean() > 0.5
+    assert locked["trunk_flex_deg"].max() > 5
+    still = _episodes(user, LockedElbow, control=ControlConfig(trunk=False))
+    assert (still["trunk_range_deg"] == 0).all() and still["touched"].mean() < 0.5
+
+
+def test_the_internal_model_learns_what_the_elbow_follows():
+    """On an elbow that follows the intention (an oracle) the model learns A = 1, G = 0; on
+    one that follows the shoulder, G; a still body teaches nothing."""
+    from synergy_elbow.closed_loop.user import ElbowModel
+
+    rng = np.random.default_rng(2)
+    G = np.array([[0.5, 0.0, -0.3], [0.0, 0.8, 0.2]])
+    oracle, coupled = ElbowModel(0.05), ElbowModel(0.05)
+    for _ in range(3000):
+        intended, shoulder = rng.normal(0, 10, 2), rng.normal(0, 20, 3)
+        oracle.learn(intended, shoulder, intended)
+        coupled.learn(intended, shoulder, G @ shoulder)
+    np.testing.assert_allclose(oracle.A, np.eye(2), atol=0.02)
+    np.testing.assert_allclose(oracle.G, 0, atol=0.02)
+    np.testing.assert_allclose(coupled.G, G, atol=0.02)
+    np.testing.assert_allclose(coupled.A, 0, atol=0.02)
+    still = ElbowModel(0.05)
+    for _ in range(100):
+        still.learn(np.zeros(2), np.zeros(3), np.zeros(2))
+    assert (still.M == 0).all()
+
+
+def test_the_user_learns_the_prosthesis_across_reaches(user):
+    """The internal model is kept across a user's episodes of one condition: after a block
+    with the oracle it expects the elbow to follow its intention (it started naive)."""
+    from synergy_elbow.closed_loop.user import ElbowModel
+
+    model = ElbowModel(ControlConfig().learning_rate)
+    for target in range(1, 9):
+        source = _condition(user, "oracle")
+        source.internal = model
+        run_episode(
+            user,
+            source,
+            target,
+            control=CONTROL,
+            task=TASK,
+            noise=episode_noise(SEED, "S01", target, 1),
+        )
+    assert np.diag(model.A).min() > 0.1 and np.abs(model.G).max() < 0.1

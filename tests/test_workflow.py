@@ -285,7 +285,8 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     folder = ran / "results/study3/closed_loop"
     episodes = pd.read_csv(folder / "episodes.csv")
     need = {"condition", "subject", "target", "repetition", "touched", "movement_time_s"}
-    assert need | {"shoulder_excursion_deg"} <= set(episodes.columns)
+    compensation = {"shoulder_excursion_deg", "trunk_excursion_deg", "shoulder_displacement_cm"}
+    assert need | compensation | {"block"} <= set(episodes.columns)
     exports = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "g_6dof_ensemble"}
     assert set(episodes["condition"]) == {"intact", "oracle", "locked"} | exports
     assert set(episodes["subject"]) == {"A01"}  # the tiny config simulates one user
@@ -293,7 +294,8 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     assert (per == 8).all()  # targets x 1 repetition
     touched = episodes.groupby("condition")["touched"]
     assert touched.all()["intact"] and touched.all()["oracle"]  # the simulator can judge
-    assert not touched.any()["locked"]
+    locked = episodes[episodes["condition"] == "locked"]
+    assert locked["trunk_excursion_deg"].mean() > 0  # a locked elbow reaches by leaning
     assert (folder / "reaching.gif").stat().st_size > 20_000
     assert "all 8 touched" in (folder / "summary.md").read_text()
 

@@ -582,6 +582,41 @@ class ClosedLoopConfig(_Strict):
     sensor_noise_deg: float = Field(
         0.1, ge=0, description="white noise on the streamed angles (IMU jitter), deg"
     )
+    trunk: bool = Field(
+        True,
+        description="a seated trunk (flexion, lateral bending, axial rotation about the hip) "
+        "moves the shoulder's base; false: the shoulder's base is fixed",
+    )
+    trunk_range_deg: dict[
+        Literal["tr_flex", "tr_bend", "tr_rot"], tuple[FiniteFloat, FiniteFloat]
+    ] = Field(
+        {"tr_flex": (-10.0, 40.0), "tr_bend": (-25.0, 25.0), "tr_rot": (-35.0, 35.0)},
+        description="trunk ranges, deg: flexion (forward +), lateral bending (to the right "
+        "+), axial rotation (right shoulder forward +); within seated thoracolumbar ranges "
+        "(docs/closed_loop.md)",
+    )
+    trunk_max_speed_deg_s: float = Field(
+        60.0, gt=0, description="trunk angular speed limit per DOF, deg/s"
+    )
+    trunk_effort: float = Field(
+        1.0,
+        gt=0,
+        description="multiplier of the trunk's effort weight (1: the kinetic-energy metric of "
+        "the segments, docs/closed_loop.md)",
+    )
+    posture_per_s: float = Field(
+        1.0,
+        ge=0,
+        description="rate at which the trunk returns upright where the task leaves it free "
+        "(null space of the fingertip), 1/s",
+    )
+    learning_rate: float = Field(
+        0.003,
+        ge=0,
+        le=1,
+        description="step of the user's internal model of a prosthetic elbow (normalised "
+        "LMS, per frame; 0: no learning, the elbow believed fixed), docs/closed_loop.md",
+    )
     actuator_tau_s: float = Field(
         0.1, ge=0, description="first-order lag of the prosthetic elbow's motor, s (0: none)"
     )

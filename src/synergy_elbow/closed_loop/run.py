@@ -18,7 +18,7 @@ from synergy_elbow.closed_loop.sim import (
     run_episode,
 )
 from synergy_elbow.closed_loop.slices import ClosedLoopStudy3Slice, ControlConfig, TaskConfig
-from synergy_elbow.closed_loop.user import User
+from synergy_elbow.closed_loop.user import ElbowModel, User
 
 log = logging.getLogger(__name__)
 EPISODE_KEYS = ["condition", "subject", "target", "repetition"]
@@ -66,6 +66,7 @@ def run_subject(
 ) -> dict[str, pd.DataFrame]:
     """Episodes (one row per condition x target x repetition) and their frames."""
     rows, frames = [], []
+    learned = {c: ElbowModel(control.learning_rate) for c in ["oracle", "locked", *exports]}
     for repetition in range(1, repetitions + 1):
         for target in sorted(user.targets):
             for condition in [*BASELINES, *exports]:
@@ -78,6 +79,7 @@ def run_subject(
                     task=task,
                     tau_s=tau_s,
                 )[condition]
+                source.internal = learned.get(condition)  # kept across the user's reaches
                 found, path = run_episode(
                     user, source, target, control=control, task=task, noise=noise
                 )
@@ -86,17 +88,17 @@ def run_subject(
                     "subject": subject,
                     "target": target,
                     "repetition": repetition,
+                    "block": repetition,  # a block: every target once, the user learning on
                 }
                 rows.append({**keys, **found})
                 frames.append(path.assign(**keys))
         log.info("%s: repetition %d of %d done", subject, repetition, repetitions)
     episodes = pd.DataFrame(rows)
     intact = episodes[episodes["condition"] == "intact"].set_index(["target", "repetition"])
-    ref = intact["shoulder_range_deg"]
     idx = pd.MultiIndex.from_frame(episodes[["target", "repetition"]])
-    episodes["shoulder_excursion_deg"] = (
-        episodes["shoulder_range_deg"].to_numpy() - ref.reindex(idx).to_numpy()
-    )
+    for part in ("shoulder", "trunk"):  # compensation: beyond the intact user's own
+        ref = intact[f"{part}_range_deg"].reindex(idx).to_numpy()
+        episodes[f"{part}_excursion_deg"] = episodes[f"{part}_range_deg"].to_numpy() - ref
     return {"episodes": episodes, "frames": pd.concat(frames, ignore_index=True)}
 
 

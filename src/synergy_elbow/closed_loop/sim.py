@@ -17,6 +17,7 @@ condition of one episode shares the user's noise draw for draw.
 import math
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -26,11 +27,15 @@ from synergy_elbow.angles import ELBOW
 from synergy_elbow.closed_loop.slices import ControlConfig, TaskConfig
 from synergy_elbow.closed_loop.user import (
     SHOULDER_JOINTS,
+    TRUNK_JOINTS,
+    UPRIGHT,
+    ElbowModel,
     FloatArray,
     Planner,
     User,
+    body_step,
+    effort_weights,
     min_jerk,
-    shoulder_step,
 )
 from synergy_elbow.realtime.live import LiveConfig
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
@@ -59,6 +64,9 @@ class Elbow:
 
     proprioceptive = False
     """True: the user feels this elbow (no visual delay)."""
+    internal: ElbowModel | None = None
+    """The user's internal model of this elbow (a prosthesis), kept across episodes by the
+    caller; None: the user believes it fixed and learns nothing."""
 
     def reset(
         self, shoulder: FloatArray, head: FloatArray, elbow: FloatArray, noise: Noise
@@ -169,33 +177,79 @@ def _head_at(user: User, t: float, start: FloatArray, goal: FloatArray) -> Float
     return start + min_jerk((t + lead) / dur) * (goal - start)
 
 
-def _phase(
-    user, source, planner, shoulder, elbow, head0, head1, *, control, task, noise, until, stop
-):
+@dataclass
+class Body:
+    """The simulated body in one frame: shoulder and trunk angles, the elbow, deg."""
+
+    shoulder: FloatArray
+    trunk: FloatArray
+    elbow: FloatArray
+
+
+def _phase(user, source, planner, body, head0, head1, *, control, noise, until, stop):
     """Simulate frames until ``stop(t, tip)`` or ``until(t)`` of a frame at time ``t``;
-    returns the recorded rows (that frame the last) and the final state."""
+    returns the recorded rows (that frame the last) and the final body.
+
+    The user feels its shoulder and trunk now and its own elbow now (``proprioceptive``);
+    a prosthesis it sees ``feedback_delay_s`` late, and with an internal model
+    (``source.internal``) it estimates the elbow now from that view and the elbow change
+    its shoulder movement since should have caused, and learns from the view."""
     dt = 1.0 / FS_HZ
     delay = int(round(control.feedback_delay_s / dt))
-    seen = deque([elbow.copy()] * (delay + 1), maxlen=delay + 1)
+    # histories from d + 1 frames ago ([0]) to now ([-1]); [1] is what the user sees now
+    elbows = deque([body.elbow.copy()] * (delay + 2), maxlen=delay + 2)
+    shoulders = deque([body.shoulder.copy()] * (delay + 2), maxlen=delay + 2)
+    intended = deque([body.elbow.copy()] * (delay + 2), maxlen=delay + 2)
+    weights = effort_weights(user.traits, trunk_effort=control.trunk_effort)
+    model = None if source.proprioceptive else source.internal
+    rest = (intended[0].copy(), shoulders[0].copy(), elbows[0].copy())  # the phase's start
+    shoulder, trunk, elbow = body.shoulder, body.trunk, body.elbow
     rows, t, last_plan = [], 0.0, 0.0
     while True:
-        elbow_seen = elbow if source.proprioceptive else seen[0]
-        estimate = user.tip(shoulder, elbow_seen)
+        rate, coupling = None, None
+        if source.proprioceptive:
+            elbow_seen, rate = elbow, elbows[-1] - elbows[-2]  # felt, and its own command
+        elif model is None:
+            elbow_seen = elbows[1]
+        else:
+            # what the user sees now against its intention and shoulder then, from rest
+            model.learn(intended[1] - rest[0], shoulders[1] - rest[1], elbows[1] - rest[2])
+            elbow_seen = elbows[1] + model.predict(
+                intended[-1] - intended[1], shoulder - shoulders[1]
+            )
+            rate = model.A @ (intended[-1] - intended[-2])  # its intention, as it expects it
+            coupling = model.G
+        estimate = user.tip(shoulder, elbow_seen, trunk)
         if t - last_plan >= control.replan_s - 1e-9 and t > 0:
             planner.replan(estimate, t, min_s=control.min_correction_s)
             last_plan = t
         planned, velocity = planner.at(t, dt)
         command = velocity + control.gain_per_s * (planned - estimate)
-        shoulder = shoulder_step(
-            user, shoulder, elbow_seen, command, cfg=control, dt=dt, rng=noise.motor
+        shoulder, trunk = body_step(
+            user,
+            shoulder,
+            trunk,
+            elbow_seen,
+            command,
+            cfg=control,
+            weights=weights,
+            dt=dt,
+            rng=noise.motor,
+            elbow_rate=rate,
+            coupling=coupling,
         )
         head = _head_at(user, t, head0, head1)
-        elbow = np.asarray(source.step(shoulder, head, planned), float).copy()
-        seen.append(elbow)
-        tip = user.tip(shoulder, elbow)
-        rows.append((t, *shoulder, *elbow, *head, *tip, *planned))
+        planned_thorax = user.to_thorax(planned, trunk)  # what the arm itself must do
+        elbow = np.asarray(source.step(shoulder, head, planned_thorax), float).copy()
+        elbows.append(elbow)
+        shoulders.append(shoulder.copy())
+        if model is not None:
+            intended.append(user.intact_elbow(planned_thorax))
+        tip = user.tip(shoulder, elbow, trunk)
+        base = user.shoulder_centre(trunk)
+        rows.append((t, *shoulder, *elbow, *head, *trunk, *tip, *planned, *base))
         if stop(t, tip) or until(t):
-            return rows, shoulder, elbow
+            return rows, Body(shoulder, trunk, elbow)
         t += dt
 
 
@@ -206,20 +260,21 @@ def _last_before(t: float, limit_s: float) -> bool:
 
 COLUMNS = [
     "t_s",
-    "sh_x",
-    "sh_y",
-    "sh_z",
-    "el_x",
-    "el_y",
+    *SHOULDER_JOINTS,
+    *ELBOW,
     "hd_x",
     "hd_y",
     "hd_z",
+    *TRUNK_JOINTS,
     "x_m",
     "y_m",
     "z_m",
     "plan_x_m",
     "plan_y_m",
     "plan_z_m",
+    "shoulder_x_m",
+    "shoulder_y_m",
+    "shoulder_z_m",
 ]
 
 
@@ -237,8 +292,8 @@ def run_episode(
     shoulder, elbow = user.rest()
     neutral, look = user.head(None), user.head(user.targets[target])
     source.reset(shoulder, neutral, elbow, noise)
-    elbow = source.elbow.copy()
-    start = user.tip(shoulder, elbow)
+    body = Body(shoulder, UPRIGHT.copy(), source.elbow.copy())
+    start = user.tip(body.shoulder, body.elbow, body.trunk)
     goal = user.targets[target]
     # the duration is the task's (rest to target), the same in every condition; a
     # prosthesis whose rest elbow differs starts the same plan from where its hand is
@@ -251,36 +306,32 @@ def run_episode(
             touched.append(t)
         return bool(touched) and t >= touched[0] + task.hold_s
 
-    reach, shoulder, elbow = _phase(
+    reach, body = _phase(
         user,
         source,
         planner,
-        shoulder,
-        elbow,
+        body,
         neutral,
         look,
         control=control,
-        task=task,
         noise=noise,
         until=lambda t: _last_before(t, task.time_limit_s),
         stop=touch,
     )
     rest_tip = user.rest_tip
     back = Planner(
-        user.tip(shoulder, elbow),
+        user.tip(body.shoulder, body.elbow, body.trunk),
         rest_tip,
         user.reach_time(float(np.linalg.norm(goal - rest_tip)), noise.timing),
     )
-    ret, _, _ = _phase(
+    ret, _ = _phase(
         user,
         source,
         back,
-        shoulder,
-        elbow,
+        body,
         look,
         neutral,
         control=control,
-        task=task,
         noise=noise,
         until=lambda t: _last_before(t, min(back.end_s + 0.3, task.return_limit_s)),
         stop=lambda t, tip: False,
@@ -299,26 +350,37 @@ def run_episode(
 def measures(
     frames: pd.DataFrame, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig
 ) -> dict:
-    """Per episode: touched, movement time, path ratio, shoulder range, settled."""
+    """Per episode, every measure over the same window, touched or not: the reach phase,
+    from the target's appearance to its end (the touch plus the hold, or the time limit);
+    the settling test over its last ``settle_window_s``."""
     reach = frames[frames["phase"] == "reach"]
-    upto = reach if touched_s is None else reach[reach["t_s"] <= touched_s]
-    tip = upto[["x_m", "y_m", "z_m"]].to_numpy(float)
+    tip = reach[["x_m", "y_m", "z_m"]].to_numpy(float)
     path = float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()) if len(tip) > 1 else 0.0
     distance = float(np.linalg.norm(goal - start))
-    all_tip = reach[["x_m", "y_m", "z_m"]].to_numpy(float)
-    closest = float(np.linalg.norm(all_tip - goal, axis=1).min())
     window = reach[reach["t_s"] >= reach["t_s"].max() - task.settle_window_s]
     swings = max(reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ELBOW)
-    sh = upto[list(SHOULDER_JOINTS)].to_numpy(float)
+    sh = reach[list(SHOULDER_JOINTS)].to_numpy(float)
+    tr = reach[list(TRUNK_JOINTS)].to_numpy(float)
+    base = reach[["shoulder_x_m", "shoulder_y_m", "shoulder_z_m"]].to_numpy(float)
     return {
         "touched": touched_s is not None,
         "movement_time_s": float(touched_s) if touched_s is not None else float("nan"),
-        "closest_m": closest,
+        "closest_m": float(np.linalg.norm(tip - goal, axis=1).min()),
         "path_ratio": path / distance if distance > 0 else float("nan"),
-        "shoulder_range_deg": float((sh.max(axis=0) - sh.min(axis=0)).sum()) if len(sh) else 0.0,
+        "shoulder_range_deg": _summed_range(sh),
+        "trunk_range_deg": _summed_range(tr),
+        "trunk_flex_deg": float(tr[:, 0].max()),
+        "trunk_bend_deg": float(np.abs(tr[:, 1]).max()),
+        "trunk_rot_deg": float(np.abs(tr[:, 2]).max()),
+        "shoulder_displacement_cm": float(np.linalg.norm(base - base[0], axis=1).max() * 100),
         "elbow_reversals": int(swings),
         "settled": bool(swings < 2),
     }
+
+
+def _summed_range(angles: FloatArray) -> float:
+    """Summed range (max - min) of each column, deg."""
+    return float((angles.max(axis=0) - angles.min(axis=0)).sum()) if len(angles) else 0.0
 
 
 def reversals(values: FloatArray, *, min_deg: float) -> int:

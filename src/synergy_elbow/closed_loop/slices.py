@@ -35,6 +35,12 @@ _CONTROL = (
     "min_correction_s",
     "motor_noise",
     "sensor_noise_deg",
+    "trunk",
+    "trunk_range_deg",
+    "trunk_max_speed_deg_s",
+    "trunk_effort",
+    "posture_per_s",
+    "learning_rate",
 )
 _TASK = ("time_limit_s", "hold_s", "return_limit_s", "settle_window_s", "swing_deg", "warmup_s")
 EPISODE_ONLY = ("repetitions", "actuator_tau_s")

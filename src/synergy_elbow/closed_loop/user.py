@@ -2,12 +2,16 @@
 motor-control model, with no knowledge of the predictor.
 
 The body is the study-2 MuJoCo arm (``drl.arm.build_mjcf``) scaled to a P3 subject's
-segments, used kinematically: the user sets the three shoulder joints, the elbow comes from
-its source (the user's own arm, a prosthesis, a locked joint), the wrist is straight. The
-user plans minimum-jerk fingertip paths (Flash & Hogan 1985), sees the arm with a visual
-delay, re-plans from what it sees, and moves the shoulder along the plan with damped least
-squares on MuJoCo's fingertip Jacobian of the shoulder joints alone, within speed and range
-limits, with signal-dependent motor noise (Harris & Wolpert 1998).
+segments, used kinematically, on a seated trunk: the user sets the three shoulder joints
+and the trunk's flexion, lateral bending and axial rotation about the hip (the cohort's
+lean pivot), which move the shoulder's base; the elbow comes from its source (the user's own
+arm, a prosthesis, a locked joint), the wrist is straight. The user plans minimum-jerk
+fingertip paths (Flash & Hogan 1985), sees the arm with a visual delay, re-plans from what
+it sees, and moves the body along the plan with damped least squares weighted by each
+joint's effort (the segments' kinetic energy: the trunk carries the head, the arms and the
+trunk, so it moves only where the shoulder cannot), within speed and range limits, with
+signal-dependent motor noise (Harris & Wolpert 1998); where the task leaves the trunk free,
+it returns upright.
 """
 
 from dataclasses import dataclass, field
@@ -16,7 +20,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from synergy_elbow.angles import SHOULDER
+from synergy_elbow.angles import ELBOW, SHOULDER
 from synergy_elbow.closed_loop.slices import ControlConfig
 from synergy_elbow.cohort.geometry import layout_p3, p3_rest_angles
 from synergy_elbow.cohort.head import head_posture
@@ -28,11 +32,55 @@ from synergy_elbow.drl.arm import JOINTS, ArmConfig, build_mjcf
 
 FloatArray = NDArray[np.float64]
 SHOULDER_JOINTS = SHOULDER
+TRUNK_JOINTS = ("tr_flex", "tr_bend", "tr_rot")
+"""Trunk flexion (forward +, about the thorax's lateral Z axis), lateral bending (to the
+right +, about the anterior X axis) and axial rotation (right shoulder forward +, about the
+vertical Y axis), deg, applied about the hip in that order (``trunk_matrix``)."""
+# Winter (2009), Biomechanics and motor control of human movement, Table 4.1: segment mass
+# (share of body mass) and centre of mass (share of the segment's length from its proximal end)
+WINTER_MASS = {"upper_arm": 0.028, "forearm": 0.016, "hand": 0.006, "hat": 0.678}
+WINTER_COM = {"upper_arm": 0.436, "forearm": 0.430, "hand": 0.506, "hat": 0.626}
+
+
+def trunk_matrix(trunk_deg: FloatArray) -> FloatArray:
+    """Thorax-to-world rotation of the trunk angles (``TRUNK_JOINTS``):
+    ``Ry(tr_rot) Rx(tr_bend) Rz(-tr_flex)``; all zeros is upright (the world is the upright
+    thorax frame; a forward flexion is ``cohort.geometry.lean_matrix``'s lean)."""
+    flex, bend, rot = np.deg2rad(np.asarray(trunk_deg, float))
+    cz, sz = np.cos(-flex), np.sin(-flex)
+    cx, sx = np.cos(bend), np.sin(bend)
+    cy, sy = np.cos(rot), np.sin(rot)
+    rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
+    ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+    return ry @ rx @ rz
+
+
+def effort_weights(traits: SubjectTraits, *, trunk_effort: float) -> FloatArray:
+    """Per-joint effort of a unit rotation (sh_x, sh_y, sh_z, tr_flex, tr_bend, tr_rot),
+    relative to the shoulder's: each segment chain's point-mass moment about its joint
+    (Winter's masses and centres; the arm straight), so the weighted least-squares step is
+    the one of least kinetic energy (Khatib 1987). The trunk carries the head, the arms and
+    the trunk (HAT) about the hip; ``trunk_effort`` scales it."""
+    seg = traits.segments
+    ua, fa, hd = seg.upper_arm_m, seg.forearm_m, seg.hand_m
+    arm = (
+        WINTER_MASS["upper_arm"] * (WINTER_COM["upper_arm"] * ua) ** 2
+        + WINTER_MASS["forearm"] * (ua + WINTER_COM["forearm"] * fa) ** 2
+        + WINTER_MASS["hand"] * (ua + fa + WINTER_COM["hand"] * hd) ** 2
+    )
+    hip_to_shoulder = float(np.linalg.norm(np.subtract(seg.shoulder, traits.hip_m)))
+    hat = WINTER_MASS["hat"] * (WINTER_COM["hat"] * hip_to_shoulder) ** 2
+    return np.array([1.0, 1.0, 1.0, *[trunk_effort * hat / arm] * 3])
+
+
+UPRIGHT = np.zeros(3)
 
 
 @dataclass
 class User:
-    """One simulated person: traits, targets (upright thorax frame), rest pose, arm."""
+    """One simulated person: traits, targets (the world: the upright thorax frame), rest
+    pose, arm, and the hip its trunk turns about."""
 
     traits: SubjectTraits
     cohort: CohortConfig
@@ -47,6 +95,7 @@ class User:
         self.site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "fingertip")
         self._jac = np.zeros((3, self.model.nv))
         self.range_deg = {j: ArmConfig().range_deg[j] for j in JOINTS}
+        self.hip = np.asarray(self.traits.hip_m, float)
         self.rest_tip = self.tip(*self.rest())
 
     def _set(self, shoulder: FloatArray, elbow: FloatArray) -> None:
@@ -54,27 +103,55 @@ class User:
         self.data.qpos[:] = np.deg2rad([q.get(j, 0.0) for j in JOINTS])
         mujoco.mj_kinematics(self.model, self.data)
 
-    def tip(self, shoulder: FloatArray, elbow: FloatArray) -> FloatArray:
-        """Fingertip (3,), thorax frame, m."""
-        self._set(shoulder, elbow)
-        return self.data.site_xpos[self.site].copy()
+    def to_world(self, point: FloatArray, trunk: FloatArray) -> FloatArray:
+        """A point of the thorax frame in the world, the trunk at ``trunk`` (deg)."""
+        return self.hip + trunk_matrix(trunk) @ (np.asarray(point, float) - self.hip)
 
-    def shoulder_jacobian(self, shoulder: FloatArray, elbow: FloatArray) -> FloatArray:
-        """d fingertip / d (sh_x, sh_y, sh_z), m/rad (3, 3)."""
+    def to_thorax(self, point: FloatArray, trunk: FloatArray) -> FloatArray:
+        """A world point in the thorax frame, the trunk at ``trunk`` (deg)."""
+        return self.hip + trunk_matrix(trunk).T @ (np.asarray(point, float) - self.hip)
+
+    def tip(
+        self, shoulder: FloatArray, elbow: FloatArray, trunk: FloatArray = UPRIGHT
+    ) -> FloatArray:
+        """Fingertip (3,), world frame (the upright thorax frame), m."""
+        self._set(shoulder, elbow)
+        return self.to_world(self.data.site_xpos[self.site], trunk)
+
+    def shoulder_centre(self, trunk: FloatArray) -> FloatArray:
+        """The glenohumeral centre in the world, m."""
+        return self.to_world(np.asarray(self.traits.segments.shoulder, float), trunk)
+
+    def jacobian(self, shoulder: FloatArray, elbow: FloatArray, trunk: FloatArray) -> FloatArray:
+        """d fingertip (world) / d (sh_x, sh_y, sh_z, tr_flex, tr_bend, tr_rot, el_x, el_y),
+        m/rad (3, 8): MuJoCo's arm columns turned with the trunk, and the trunk's by central
+        differences of its rotation about the hip."""
         self._set(shoulder, elbow)
         mujoco.mj_comPos(self.model, self.data)
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, self.site)
-        cols = [JOINTS.index(j) for j in SHOULDER_JOINTS]
-        return self._jac[:, cols].copy()
+        cols = [JOINTS.index(j) for j in (*SHOULDER_JOINTS, *ELBOW)]
+        local = self.data.site_xpos[self.site] - self.hip
+        out = np.empty((3, 8))
+        arm = trunk_matrix(trunk) @ self._jac[:, cols]
+        out[:, :3], out[:, 6:] = arm[:, :3], arm[:, 3:]
+        h = 1e-4  # deg
+        for k in range(3):
+            step = np.zeros(3)
+            step[k] = h
+            diff = (trunk_matrix(trunk + step) - trunk_matrix(trunk - step)) @ local
+            out[:, 3 + k] = diff / np.deg2rad(2 * h)
+        return out
 
     def rest(self) -> tuple[FloatArray, FloatArray]:
         """Rest shoulder (sh_x, sh_y, sh_z) and elbow (el_x, el_y), deg."""
         r = self.rest_angles
         return np.array([r[j] for j in SHOULDER_JOINTS]), np.array([r["el_x"], r["el_y"]])
 
-    def intact_elbow(self, tip: FloatArray) -> FloatArray:
-        """The elbow the user's own arm would have with the fingertip at ``tip``: the
-        cohort's redundancy resolution (preferred swivel, palm-down pronation share)."""
+    def intact_elbow(self, tip: FloatArray, trunk: FloatArray = UPRIGHT) -> FloatArray:
+        """The elbow the user's own arm would have with the fingertip at ``tip`` (world),
+        the trunk at ``trunk``: the cohort's redundancy resolution (preferred swivel,
+        palm-down pronation share) of that point in the thorax frame."""
+        tip = self.to_thorax(tip, trunk)
         swivel = _style_swivel(self.cohort, "P3", self.traits, self.rest_tip, tip[None, :])
         angles = _joint_angles(self.cohort, self.traits, tip[None, :], swivel)
         return np.array([angles["el_x"][0], angles["el_y"][0]])
@@ -169,26 +246,127 @@ class Planner:
         return pos, vel
 
 
-def shoulder_step(
+NORMALISER_DEG2 = 1.0
+"""Regulariser of the internal model's input scaling, deg^2 (a body 1 deg from rest)."""
+POWER_FRAMES = 120
+"""Frames over which the internal model averages its inputs' power (1 s)."""
+
+
+class ElbowModel:
+    """The user's internal model of a prosthetic elbow: how its change follows the user's
+    own intention and movement, ``d elbow = A d intended + G d shoulder`` (deg), where
+    ``intended`` is the elbow the user's own arm would have for the plan (the motor
+    intention an amputee keeps for the lost joint) and ``shoulder`` its residual limb's
+    angles. Learned from what the user sees: it starts naive (``A = G = 0``: an elbow
+    believed fixed, today's prosthesis users' first assumption) and is updated every frame by
+    the normalised least-mean-squares delta rule (Widrow & Hoff 1960), the error-based
+    learning of internal models (Wolpert, Ghahramani & Jordan 1995; trial by trial,
+    Thoroughman & Shadmehr 2000): how far the elbow is seen (delayed) to have moved since
+    the movement began, against the prediction from how far the intention and the shoulder
+    had moved by that remembered moment. The user moves
+    with it (the elbow it expects from its intention is left out of what the body must do,
+    and the shoulder's Jacobian includes the elbow it expects to follow the shoulder) and
+    sees through it (the elbow now estimated from the delayed view plus the change expected
+    since, a Smith predictor: Miall et al. 1993). It lives across episodes: the user learns
+    over repeated reaches. An oracle elbow teaches ``A`` near 1 and ``G`` near 0, a locked
+    one ``A = G = 0``, a shoulder-driven model its own coupling."""
+
+    def __init__(self, rate: float) -> None:
+        self.rate = rate
+        self.M = np.zeros((2, 5))  # [A | G]
+        self.power = np.zeros(5)  # running mean square of each input, deg^2
+
+    @property
+    def A(self) -> FloatArray:  # noqa: N802 (the model's name)
+        """Elbow change per change of the intended elbow (2 x 2)."""
+        return self.M[:, :2]
+
+    @property
+    def G(self) -> FloatArray:  # noqa: N802 (the model's name)
+        """Elbow change per change of the shoulder (2 x 3, deg/deg)."""
+        return self.M[:, 2:]
+
+    def predict(self, d_intended: FloatArray, d_shoulder: FloatArray) -> FloatArray:
+        """The elbow change expected from changes of the intention and the shoulder (deg)."""
+        return self.M @ np.concatenate([d_intended, d_shoulder])
+
+    def learn(self, d_intended: FloatArray, d_shoulder: FloatArray, d_seen: FloatArray) -> None:
+        """One normalised LMS step from a remembered moment: how far the intention and the
+        shoulder had moved from rest then, and how far the elbow is seen to have moved.
+        Each input is scaled by its running RMS first (a diagonal preconditioner), so a
+        small but steady flexion is learned as fast as a large shoulder movement."""
+        x = np.concatenate([d_intended, d_shoulder])
+        self.power += (x * x - self.power) / POWER_FRAMES
+        scale = np.sqrt(self.power + NORMALISER_DEG2)
+        z = x / scale
+        error = d_seen - self.M @ x
+        self.M += self.rate * np.outer(error, z / scale) / (float(z @ z) + 1.0)
+
+
+def _dls(J: FloatArray, v: FloatArray, *, w_inv: FloatArray, damping_m: float) -> FloatArray:
+    """Weighted damped least squares: ``W^-1 J^T (J W^-1 J^T + damping^2 I)^-1 v``."""
+    jw = J * w_inv
+    return jw.T @ np.linalg.solve(jw @ J.T + damping_m**2 * np.eye(len(v)), v)
+
+
+def body_step(
     user: User,
     shoulder: FloatArray,
+    trunk: FloatArray,
     elbow_seen: FloatArray,
     velocity: FloatArray,
     *,
     cfg: ControlConfig,
+    weights: FloatArray,
     dt: float,
     rng: np.random.Generator,
-) -> FloatArray:
-    """The next shoulder angles: DLS on the shoulder Jacobian at the arm as the user
-    believes it is (its shoulder now, the elbow as seen), speed and range limited, noisy."""
-    J = user.shoulder_jacobian(shoulder, elbow_seen)
-    lam2 = cfg.damping_m**2
-    step = np.rad2deg(J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(3), velocity * dt))
-    limit = cfg.max_speed_deg_s * dt
-    step = np.clip(step, -limit, limit)
-    step = step + cfg.motor_noise * np.abs(step) * rng.standard_normal(3)
-    new = shoulder + step
+    elbow_rate: FloatArray | None = None,
+    coupling: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """The next shoulder and trunk angles (deg) for the fingertip ``velocity``, at the body
+    as the user believes it is (its shoulder and trunk now, the elbow as seen).
+
+    The arm first, the trunk for what it leaves (task priority, Nakamura et al. 1987;
+    trunk recruitment in reaching is compensatory, Levin 2002): the shoulder step is damped
+    least squares on the shoulder's columns of the fingertip Jacobian; the trunk takes the
+    velocity the shoulder cannot give (the distance to the shoulder, which only the elbow
+    or the trunk changes), by least squares weighted by each trunk DOF's effort; where the
+    task leaves the trunk free it is drawn back upright (the trunk step's null space). Speed
+    and range limited, with signal-dependent motor noise (six draws a frame, trunk or not,
+    so that every condition shares them).
+
+    What the user expects of the elbow enters the step: ``elbow_rate`` (deg per frame), an
+    elbow movement it makes itself (its own arm), is left out of what the body must do;
+    ``coupling`` (``ElbowModel.G``), an elbow it expects to follow its shoulder, is part of
+    the shoulder's Jacobian, ``J_sh + J_el G``."""
+    J = user.jacobian(shoulder, elbow_seen, trunk)
+    J_el = J[:, 6:]
+    v = velocity * dt
+    if elbow_rate is not None:
+        v = v - J_el @ np.deg2rad(elbow_rate)
+    J_sh = J[:, :3] if coupling is None else J[:, :3] + J_el @ coupling
+    arm = _dls(J_sh, v, w_inv=np.ones(3), damping_m=cfg.damping_m)
+    step = np.concatenate([arm, np.zeros(3)])
+    if cfg.trunk:
+        w_inv = 1.0 / weights[3:]
+        residual = v - J_sh @ arm
+        lean = _dls(J[:, 3:6], residual, w_inv=w_inv, damping_m=cfg.damping_m)
+        upright = -np.deg2rad(trunk) * cfg.posture_per_s * dt
+        jw = J[:, 3:6] * w_inv
+        pinv = jw.T @ np.linalg.solve(jw @ J[:, 3:6].T + cfg.damping_m**2 * np.eye(3), np.eye(3))
+        step[3:] = lean + (np.eye(3) - pinv @ J[:, 3:6]) @ upright
+    step = np.rad2deg(step)
+    speed = np.array([cfg.max_speed_deg_s] * 3 + [cfg.trunk_max_speed_deg_s] * 3) * dt
+    step = np.clip(step, -speed, speed)
+    step = step + cfg.motor_noise * np.abs(step) * rng.standard_normal(6)
+    new_shoulder = shoulder + step[:3]
     for k, j in enumerate(SHOULDER_JOINTS):
         lo, hi = user.range_deg[j]
-        new[k] = min(max(new[k], lo), hi)
-    return new
+        new_shoulder[k] = min(max(new_shoulder[k], lo), hi)
+    if not cfg.trunk:
+        return new_shoulder, trunk.copy()
+    new_trunk = trunk + step[3:]
+    for k, j in enumerate(TRUNK_JOINTS):
+        lo, hi = cfg.trunk_range_deg[j]
+        new_trunk[k] = min(max(new_trunk[k], lo), hi)
+    return new_shoulder, new_trunk
