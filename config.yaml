@@ -490,6 +490,8 @@ study3:
     trunk_effort: 1.0
     # rate at which the trunk returns upright where the task leaves it free (null space of the fingertip), 1/s
     posture_per_s: 1.0
+    # the compensation condition's elbow: the share per second of the trunk's fingertip displacement it takes over, 1/s (docs/closed_loop.md)
+    compensation_gain_per_s: 4.0
     # step of the user's internal model of a prosthetic elbow (normalised LMS, per frame; 0: no learning, the elbow believed fixed), docs/closed_loop.md
     learning_rate: 0.003
     # first-order lag of the prosthetic elbow's motor, s (0: none)

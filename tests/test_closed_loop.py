@@ -151,9 +151,9 @@ def test_same_seed_same_episodes(user, tmp_path):
     task = TaskConfig(time_limit_s=1.0, return_limit_s=0.5)
     runs = [_tiny_run(user, tmp_path, task=task) for _ in range(2)]
     pd.testing.assert_frame_equal(runs[0], runs[1])
-    assert set(runs[0]["condition"]) == {"intact", "oracle", "locked", "tiny"}
+    assert set(runs[0]["condition"]) == {"intact", "oracle", "locked", "compensation", "tiny"}
     table = conditions_table(runs[0])
-    assert table["condition"].tolist() == ["intact", "oracle", "tiny", "locked"]
+    assert table["condition"].tolist() == ["intact", "oracle", "tiny", "compensation", "locked"]
     intact = runs[0][runs[0]["condition"] == "intact"]
     assert (intact["shoulder_excursion_deg"] == 0).all()
 
@@ -313,3 +313,28 @@ def test_the_user_learns_the_prosthesis_across_reaches(user):
             noise=episode_noise(SEED, "S01", target, 1),
         )
     assert np.diag(model.A).min() > 0.1 and np.abs(model.G).max() < 0.1
+
+
+def test_compensation_cancellation_hands_the_lean_over_to_the_elbow(user):
+    """Legrand et al. 2021's strategy, no model: the elbow takes over the fingertip
+    displacement the trunk's lean makes, so after a held touch the trunk is nearer upright
+    than with a locked elbow, the elbow having moved instead."""
+    task = TaskConfig(time_limit_s=3.0, return_limit_s=1.0, hold_s=1.0)
+    ends = {}
+    for name in ("locked", "compensation"):
+        rows = []
+        for target in range(1, 9):
+            source = _condition(user, name)
+            noise = episode_noise(SEED, "S01", target, 1)
+            found, frames = run_episode(
+                user, source, target, control=CONTROL, task=task, noise=noise
+            )
+            last = frames[frames["phase"] == "reach"].iloc[-1]
+            lean = float(np.abs(last[["tr_flex", "tr_bend", "tr_rot"]]).sum())
+            rows.append({"touched": found["touched"], "lean": lean, "el_y": last["el_y"]})
+        ends[name] = pd.DataFrame(rows)
+    assert ends["compensation"]["touched"].mean() >= 0.75
+    assert ends["compensation"]["lean"].mean() < 0.6 * ends["locked"]["lean"].mean()
+    rest = user.rest()[1][1]
+    assert (ends["locked"]["el_y"] == rest).all()
+    assert (ends["compensation"]["el_y"] - rest).abs().mean() > 10

@@ -288,7 +288,7 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     compensation = {"shoulder_excursion_deg", "trunk_excursion_deg", "shoulder_displacement_cm"}
     assert need | compensation | {"block"} <= set(episodes.columns)
     exports = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "g_6dof_ensemble"}
-    assert set(episodes["condition"]) == {"intact", "oracle", "locked"} | exports
+    assert set(episodes["condition"]) == {"intact", "oracle", "locked", "compensation"} | exports
     assert set(episodes["subject"]) == {"A01"}  # the tiny config simulates one user
     per = episodes.groupby("condition").size()
     assert (per == 8).all()  # targets x 1 repetition

@@ -610,6 +610,12 @@ class ClosedLoopConfig(_Strict):
         description="rate at which the trunk returns upright where the task leaves it free "
         "(null space of the fingertip), 1/s",
     )
+    compensation_gain_per_s: float = Field(
+        4.0,
+        ge=0,
+        description="the compensation condition's elbow: the share per second of the trunk's "
+        "fingertip displacement it takes over, 1/s (docs/closed_loop.md)",
+    )
     learning_rate: float = Field(
         0.003,
         ge=0,

@@ -15,9 +15,10 @@ log = logging.getLogger(__name__)
 
 
 def condition_order(conditions: Sequence[str]) -> list[str]:
-    """intact, oracle, the exports in their order, locked (those present)."""
+    """intact, oracle, the exports in their order, compensation, locked (those present)."""
     rest = [c for c in dict.fromkeys(conditions) if c not in BASELINES]
-    return [c for c in ("intact", "oracle", *rest, "locked") if c in set(conditions)]
+    order = ("intact", "oracle", *rest, "compensation", "locked")
+    return [c for c in order if c in set(conditions)]
 
 
 def conditions_table(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -305,7 +306,7 @@ def summary_markdown(
         *[
             f"- `{r.condition}`: {r.gap_to_oracle_pct:+.0f} percentage points"
             for r in table.itertuples(index=False)
-            if r.condition not in BASELINES
+            if r.condition not in ("intact", "oracle")
         ],
         "",
         f"The animation ({renderer}) shows one user reaching every target with the intact arm, "

@@ -9,6 +9,7 @@ import pandas as pd
 
 from synergy_elbow.closed_loop.sim import (
     BASELINES,
+    CompensationElbow,
     IntactElbow,
     LiveElbow,
     LivePredictor,
@@ -44,6 +45,12 @@ def sources(user: User, exports: Mapping[str, tuple], *, live_cfg, control, task
         "intact": IntactElbow(user),
         "oracle": OracleElbow(user, tau_s=tau_s),
         "locked": LockedElbow(),
+        "compensation": CompensationElbow(
+            user,
+            tau_s=tau_s,
+            gain_per_s=control.compensation_gain_per_s,
+            damping_m=control.damping_m,
+        ),
     }
     for name, (module, meta) in exports.items():
         rules = live_cfg or live_config(meta)
@@ -66,7 +73,8 @@ def run_subject(
 ) -> dict[str, pd.DataFrame]:
     """Episodes (one row per condition x target x repetition) and their frames."""
     rows, frames = [], []
-    learned = {c: ElbowModel(control.learning_rate) for c in ["oracle", "locked", *exports]}
+    prostheses = [c for c in (*BASELINES, *exports) if c != "intact"]
+    learned = {c: ElbowModel(control.learning_rate) for c in prostheses}
     for repetition in range(1, repetitions + 1):
         for target in sorted(user.targets):
             for condition in [*BASELINES, *exports]:

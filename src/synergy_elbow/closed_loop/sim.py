@@ -42,7 +42,7 @@ from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import Frame
 
 FS_HZ = 120.0
-BASELINES = ("intact", "oracle", "locked")
+BASELINES = ("intact", "oracle", "locked", "compensation")
 """The conditions without a model (every run has them, before the exports)."""
 ORACLE_MIN_PCT = 99.0
 """The oracle must touch this share of the targets before any model is judged."""
@@ -74,7 +74,10 @@ class Elbow:
         """At rest before the target appears (``noise``: the episode's streams)."""
         self.elbow = np.asarray(elbow, float).copy()
 
-    def step(self, shoulder: FloatArray, head: FloatArray, planned: FloatArray) -> FloatArray:
+    def step(
+        self, shoulder: FloatArray, head: FloatArray, planned: FloatArray, trunk: FloatArray
+    ) -> FloatArray:
+        """The elbow this frame, from the body's angles now and the plan (thorax frame)."""
         raise NotImplementedError
 
 
@@ -86,7 +89,7 @@ class IntactElbow(Elbow):
     def __init__(self, user: User) -> None:
         self.user = user
 
-    def step(self, shoulder, head, planned):
+    def step(self, shoulder, head, planned, trunk):
         self.elbow = self.user.intact_elbow(planned)
         return self.elbow
 
@@ -94,7 +97,7 @@ class IntactElbow(Elbow):
 class LockedElbow(Elbow):
     """A passive prosthesis locked at the rest angle."""
 
-    def step(self, shoulder, head, planned):
+    def step(self, shoulder, head, planned, trunk):
         return self.elbow
 
 
@@ -106,7 +109,7 @@ class ProsthesisElbow(Elbow):
         self.command = command
         self.alpha = 1.0 if tau_s <= 0 else 1.0 - math.exp(-1.0 / (FS_HZ * tau_s))
 
-    def step(self, shoulder, head, planned):
+    def step(self, shoulder, head, planned, trunk):
         target = self.command(shoulder, head, planned)
         if target is not None:
             self.elbow = self.elbow + self.alpha * (np.asarray(target, float) - self.elbow)
@@ -122,6 +125,35 @@ class OracleElbow(ProsthesisElbow):
 
     def __init__(self, user: User, *, tau_s: float) -> None:
         super().__init__(lambda shoulder, head, planned: user.intact_elbow(planned), tau_s=tau_s)
+
+
+class CompensationElbow(ProsthesisElbow):
+    """No model: the elbow moves so as to cancel the body's compensation (Legrand et al.
+    2021, IEEE T-MRB): each frame it measures (a trunk sensor) the fingertip displacement the
+    trunk's lean makes and commands the elbow velocity that makes that displacement itself,
+    ``gain_per_s`` of it a second, by damped least squares on the elbow's Jacobian; the
+    motor follows the commanded velocity through the actuator lag. As the elbow takes the
+    displacement over, the user's posture brings the trunk back upright, so the loop rests
+    at the target reached without trunk compensation. Only the trunk's compensation is used
+    (its upright posture is a defined reference; Legrand et al. use the shoulder's too)."""
+
+    def __init__(self, user: User, *, tau_s: float, gain_per_s: float, damping_m: float) -> None:
+        super().__init__(lambda *_: None, tau_s=tau_s)
+        self.user, self.gain, self.damping = user, gain_per_s, damping_m
+
+    def reset(self, shoulder, head, elbow, noise) -> None:
+        super().reset(shoulder, head, elbow, noise)
+        self.velocity = np.zeros(2)
+
+    def step(self, shoulder, head, planned, trunk):
+        user = self.user
+        lean = user.tip(shoulder, self.elbow, trunk) - user.tip(shoulder, self.elbow, UPRIGHT)
+        J = user.jacobian(shoulder, self.elbow, trunk)[:, 6:]
+        wanted = J.T @ np.linalg.solve(J @ J.T + self.damping**2 * np.eye(3), lean)
+        command = np.rad2deg(wanted) * self.gain  # deg/s
+        self.velocity = self.velocity + self.alpha * (command - self.velocity)
+        self.elbow = self.elbow + self.velocity / FS_HZ
+        return self.elbow
 
 
 class LivePredictor:
@@ -240,7 +272,7 @@ def _phase(user, source, planner, body, head0, head1, *, control, noise, until, 
         )
         head = _head_at(user, t, head0, head1)
         planned_thorax = user.to_thorax(planned, trunk)  # what the arm itself must do
-        elbow = np.asarray(source.step(shoulder, head, planned_thorax), float).copy()
+        elbow = np.asarray(source.step(shoulder, head, planned_thorax, trunk), float).copy()
         elbows.append(elbow)
         shoulders.append(shoulder.copy())
         if model is not None:

@@ -41,6 +41,7 @@ _CONTROL = (
     "trunk_effort",
     "posture_per_s",
     "learning_rate",
+    "compensation_gain_per_s",
 )
 _TASK = ("time_limit_s", "hold_s", "return_limit_s", "settle_window_s", "swing_deg", "warmup_s")
 EPISODE_ONLY = ("repetitions", "actuator_tau_s")
