@@ -289,8 +289,8 @@ def summary_markdown(
     lines += [
         "",
         f"Intact touched {int(intact['touched'])} of {int(intact['episodes'])} (the upper "
-        "bound of this user model); the locked elbow is the lower bound."
-        + (f" The best export here is `{best}`." if best else ""),
+        "bound of this user model); the locked elbow shows what the trunk alone achieves "
+        "with a passive elbow." + (f" The best export here is `{best}`." if best else ""),
         "",
         f"The oracle, a perfect predictor (the intact arm's elbow as the command) on the "
         f"models' path (visual delay, actuator lag), touched {int(oracle['touched'])} of "

@@ -1,0 +1,132 @@
+"""Benchmark: the closed loop's CPU per simulated frame, per condition, and where it goes.
+
+One default-cohort user, every target once, each condition without a model and a
+study-3-sized CNN-LSTM export with untrained weights (latency does not depend on the
+weights); CPU seconds per 1/120 s frame, side by side in one run, with the share of the
+user's own arm (the cohort's redundancy resolution, called once a frame for the intention)
+and of the predictor. Writes results/bench/closed_loop.json with the CPU model.
+
+    .venv/bin/python bench/bench_closed_loop.py [--subject S01] [--targets 8]
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from common import ROOT, cpu_model
+
+from synergy_elbow.closed_loop.run import episode_noise, sources
+from synergy_elbow.closed_loop.sim import run_episode
+from synergy_elbow.closed_loop.slices import ControlConfig, TaskConfig
+from synergy_elbow.closed_loop.user import ElbowModel, make_user
+from synergy_elbow.config import Config
+from synergy_elbow.models import ModelSpec, build_model
+from synergy_elbow.realtime.export import export_torchscript, load_realtime
+from synergy_elbow.train import realtime_extra, save_model
+
+
+def _export(folder: Path) -> dict:
+    """A study-3-sized 3-input CNN-LSTM export (conv 32 x 3, two LSTMs of 256)."""
+    spec = ModelSpec(
+        kind="cnn_lstm", n_inputs=3, n_outputs=2, conv_channels=32, kernel_size=3, lstm_hidden=256
+    )
+    scaling = pd.DataFrame(
+        {
+            "column": ["sh_x", "sh_y", "sh_z", "el_x", "el_y"],
+            "center_deg": [0.0, 40.0, 20.0, 40.0, 90.0],
+            "half_range_deg": [30.0, 60.0, 40.0, 40.0, 60.0],
+        }
+    )
+    extra = realtime_extra(["sh_x", "sh_y", "sh_z"], scaling, outputs=["el_x", "el_y"])
+    save_model(folder / "m.pt", build_model(spec, seed=0), spec, extra)
+    export_torchscript(folder / "m.pt", folder / "m.ts")
+    return {"model": load_realtime(folder / "m.ts")}
+
+
+def _time(user, name, exports, *, control, task, targets, seed) -> dict:
+    frames, cpu = 0, 0.0
+    arm_calls = [0]
+    original = user.intact_elbow
+
+    def counted(*args, **kwargs):
+        arm_calls[0] += 1
+        return original(*args, **kwargs)
+
+    user.intact_elbow = counted
+    learned = None if name == "intact" else ElbowModel(control.learning_rate)  # as run_subject
+    try:
+        for target in range(1, targets + 1):
+            source = sources(user, exports, live_cfg=None, control=control, task=task, tau_s=0.1)[
+                name
+            ]
+            source.internal = learned
+            noise = episode_noise(seed, "bench", target, 1)
+            start = time.process_time()
+            _, path = run_episode(user, source, target, control=control, task=task, noise=noise)
+            cpu += time.process_time() - start
+            frames += len(path)
+    finally:
+        user.intact_elbow = original
+    return {
+        "frames": frames,
+        "cpu_s": cpu,
+        "us_per_frame": 1e6 * cpu / frames,
+        "arm_calls": arm_calls[0],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--subject", default="S01")
+    parser.add_argument("--targets", type=int, default=8)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    cfg = Config()
+    user = make_user(cfg.data.synthetic, cfg.seed, args.subject)
+    control, task = ControlConfig(), TaskConfig()
+    tip = user.rest_tip
+    start = time.process_time()
+    for _ in range(200):
+        user.intact_elbow(tip)
+    arm_us = 1e6 * (time.process_time() - start) / 200
+    with tempfile.TemporaryDirectory() as tmp:
+        exports = _export(Path(tmp))
+        rows = {
+            name: _time(
+                user, name, exports, control=control, task=task, targets=args.targets, seed=cfg.seed
+            )
+            for name in ("intact", "oracle", "locked", "compensation", "model")
+        }
+    for row in rows.values():
+        row["arm_share"] = row["arm_calls"] * arm_us / 1e6 / row["cpu_s"]
+    base = rows["locked"]["us_per_frame"]
+    result = {
+        "benchmark": "closed_loop",
+        "what": f"{args.subject}, {args.targets} targets, 1 repetition, default user model",
+        "cpu_model": cpu_model(),
+        "intact_elbow_us": round(arm_us, 1),
+        "conditions": {
+            k: {
+                **{m: round(v, 4) for m, v in r.items()},
+                "vs_locked": round(r["us_per_frame"] / base, 2),
+            }
+            for k, r in rows.items()
+        },
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "frame_s": 1 / 120,
+        "real_time_factor_model": round(rows["model"]["us_per_frame"] / 1e6 * 120, 3),
+        "numpy": np.__version__,
+    }
+    out = ROOT / "results" / "bench" / "closed_loop.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
