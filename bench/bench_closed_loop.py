@@ -1,10 +1,10 @@
 """Benchmark: the closed loop's CPU per simulated frame, per condition, and where it goes.
 
-One default-cohort user, every target once, each condition without a model and a
-study-3-sized CNN-LSTM export with untrained weights (latency does not depend on the
-weights); CPU seconds per 1/120 s frame, side by side in one run, with the share of the
-user's own arm (the cohort's redundancy resolution, called once a frame for the intention)
-and of the predictor. Writes results/bench/closed_loop.json with the CPU model.
+One default-cohort user, every target once, each condition without a model and the
+realtime bench's full-size 6-input CNN-LSTM export with untrained weights (latency does
+not depend on the weights); CPU seconds per 1/120 s frame, side by side in one run, with
+the share of the user's own arm (the cohort's redundancy resolution, called once a frame
+for the intention). Writes results/bench/closed_loop.json with the CPU model.
 
     .venv/bin/python bench/bench_closed_loop.py [--subject S01] [--targets 8]
 """
@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import torch
+from bench_realtime import default_model
 from common import ROOT, cpu_model
 
 from synergy_elbow.closed_loop.run import episode_noise, sources
@@ -25,27 +25,7 @@ from synergy_elbow.closed_loop.sim import run_episode
 from synergy_elbow.closed_loop.slices import ControlConfig, TaskConfig
 from synergy_elbow.closed_loop.user import ElbowModel, make_user
 from synergy_elbow.config import Config
-from synergy_elbow.models import ModelSpec, build_model
-from synergy_elbow.realtime.export import export_torchscript, load_realtime
-from synergy_elbow.train import realtime_extra, save_model
-
-
-def _export(folder: Path) -> dict:
-    """A study-3-sized 3-input CNN-LSTM export (conv 32 x 3, two LSTMs of 256)."""
-    spec = ModelSpec(
-        kind="cnn_lstm", n_inputs=3, n_outputs=2, conv_channels=32, kernel_size=3, lstm_hidden=256
-    )
-    scaling = pd.DataFrame(
-        {
-            "column": ["sh_x", "sh_y", "sh_z", "el_x", "el_y"],
-            "center_deg": [0.0, 40.0, 20.0, 40.0, 90.0],
-            "half_range_deg": [30.0, 60.0, 40.0, 40.0, 60.0],
-        }
-    )
-    extra = realtime_extra(["sh_x", "sh_y", "sh_z"], scaling, outputs=["el_x", "el_y"])
-    save_model(folder / "m.pt", build_model(spec, seed=0), spec, extra)
-    export_torchscript(folder / "m.pt", folder / "m.ts")
-    return {"model": load_realtime(folder / "m.ts")}
+from synergy_elbow.realtime.export import load_realtime
 
 
 def _time(user, name, exports, *, control, task, targets, seed) -> dict:
@@ -95,7 +75,7 @@ def main() -> None:
         user.intact_elbow(tip)
     arm_us = 1e6 * (time.process_time() - start) / 200
     with tempfile.TemporaryDirectory() as tmp:
-        exports = _export(Path(tmp))
+        exports = {"model": load_realtime(default_model(Path(tmp), variant="float32"))}
         rows = {
             name: _time(
                 user, name, exports, control=control, task=task, targets=args.targets, seed=cfg.seed

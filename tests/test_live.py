@@ -484,6 +484,15 @@ def _drained(service, quiet_s: float = 0.3) -> None:
         time.sleep(quiet_s)
 
 
+def _flood(sock: socket.socket, service, datagrams) -> None:
+    """Send in bursts of 500 (50 ms apart, so that most are read), then wait until read."""
+    for k in range(0, len(datagrams), 500):
+        for data in datagrams[k : k + 500]:
+            sock.sendto(data, service.address)
+        time.sleep(0.05)
+    _drained(service)
+
+
 def _answers(received) -> list:
     return [(o.seq, o.status, o.values) for o in received]
 
@@ -531,11 +540,7 @@ def test_loopback_fuzz_of_a_stranger_leaves_the_stream_unchanged(models):
         reader = _Sink(sink)
         _send_paced(user, service.address, valid[:120])
         answers = reader.take()
-        for k in range(0, len(fuzz), 500):
-            for data in fuzz[k : k + 500]:
-                stranger.sendto(data, service.address)
-            time.sleep(0.05)
-        _drained(service)
+        _flood(stranger, service, fuzz)
         assert reader.take() == []
         _send_paced(user, service.address, valid[120:])
         answers += reader.take()
@@ -596,11 +601,7 @@ def test_loopback_fuzz_of_the_stream_rules(models):
         reader = _Sink(sink)
         _send_paced(user, service.address, sent)
         answers = reader.take()
-        for k in range(0, len(fuzz), 500):
-            for data in fuzz[k : k + 500]:
-                user.sendto(data, service.address)
-            time.sleep(0.05)
-        _drained(service)
+        _flood(user, service, fuzz)
         during = reader.take()
         time.sleep(1.1)  # the fuzz's numbering stops
         _send_paced(user, service.address, restart)
