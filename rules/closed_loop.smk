@@ -69,6 +69,12 @@ rule summarise_closed_loop_study3:
             caption="../report/closed_loop_success.rst",
             category="Closed loop",
         ),
+        learning_table="results/study3/closed_loop/learning.parquet",
+        learning=as_report(
+            "results/study3/closed_loop/learning.png",
+            caption="../report/closed_loop_learning.rst",
+            category="Closed loop",
+        ),
         paths=as_report(
             "results/study3/closed_loop/paths.png",
             caption="../report/closed_loop_paths.rst",

@@ -338,3 +338,44 @@ def test_compensation_cancellation_hands_the_lean_over_to_the_elbow(user):
     rest = user.rest()[1][1]
     assert (ends["locked"]["el_y"] == rest).all()
     assert (ends["compensation"]["el_y"] - rest).abs().mean() > 10
+
+
+def test_per_condition_spread_is_over_users_and_learning_is_per_block():
+    """A planted effect: two users whose movement times differ by 0.2 s and fall by 0.1 s
+    from block 1 to block 2; the tables recover the mean, the SD over users and the curve."""
+    from synergy_elbow.closed_loop.figures import learning_table
+
+    rows = []
+    for subject, offset in (("S01", 0.0), ("S02", 0.2)):
+        for block in (1, 2):
+            for target in range(1, 9):
+                for condition in ("intact", "oracle"):
+                    rows.append(
+                        {
+                            "condition": condition,
+                            "subject": subject,
+                            "target": target,
+                            "repetition": block,
+                            "block": block,
+                            "touched": not (
+                                condition == "oracle" and subject == "S02" and target == 1
+                            ),
+                            "movement_time_s": 0.6 + offset - 0.1 * (block - 1),
+                            "path_ratio": 1.25,
+                            "shoulder_excursion_deg": 0.0,
+                            "trunk_excursion_deg": 2.0 * (condition == "oracle"),
+                            "shoulder_displacement_cm": 1.0,
+                            "settled": True,
+                        }
+                    )
+    episodes = pd.DataFrame(rows)
+    table = conditions_table(episodes).set_index("condition")
+    assert table.loc["intact", "movement_time_s"] == pytest.approx(0.65)
+    assert table.loc["intact", "movement_time_s_sd_users"] == pytest.approx(0.2 / np.sqrt(2))
+    assert table.loc["intact", "path_efficiency"] == pytest.approx(0.8)
+    assert table.loc["oracle", "success_pct"] == pytest.approx(100 * 30 / 32)  # 1 of 8, twice
+    assert table.loc["oracle", "success_pct_sd_users"] == pytest.approx(100 * (1 / 8) / np.sqrt(2))
+    curve = learning_table(episodes).set_index(["condition", "block"])
+    assert curve.loc[("intact", 1), "movement_time_s"] == pytest.approx(0.7)
+    assert curve.loc[("intact", 2), "movement_time_s"] == pytest.approx(0.6)
+    assert curve.loc[("oracle", 2), "trunk_excursion_deg"] == pytest.approx(2.0)

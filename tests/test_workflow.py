@@ -297,6 +297,8 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     locked = episodes[episodes["condition"] == "locked"]
     assert locked["trunk_excursion_deg"].mean() > 0  # a locked elbow reaches by leaning
     assert (folder / "reaching.gif").stat().st_size > 20_000
+    assert (folder / "learning.png").stat().st_size > 10_000
+    assert set(pd.read_parquet(folder / "learning.parquet")["block"]) == {1}
     assert "all 8 touched" in (folder / "summary.md").read_text()
 
 

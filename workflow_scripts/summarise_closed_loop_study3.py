@@ -12,6 +12,8 @@ from synergy_elbow.closed_loop.figures import (
     animate,
     best_model,
     conditions_table,
+    learning_table,
+    plot_learning,
     plot_paths,
     plot_success,
     summary_markdown,
@@ -33,6 +35,9 @@ def main(smk) -> None:
     write_text(episodes.to_csv(index=False), out.csv)
     write_table(table, out.table, "closed_loop_conditions", config=cfg)
     plot_success(table, episodes, out.success)
+    learning = learning_table(episodes)
+    write_table(learning, out.learning_table, "closed_loop_learning", config=cfg)
+    plot_learning(learning, out.learning)
     who = cfg.animation_subject
     frames = read_tables([p for p in inp.frames if f"/{who}/" in p], "closed_loop_frames")
     meta = json.loads(Path(inp.meta).read_text())
@@ -51,7 +56,7 @@ def main(smk) -> None:
         rule="summarise_closed_loop_study3",
         params=cfg,
         metrics={f"success_pct.{r.condition}": float(r.success_pct) for r in table.itertuples()},
-        artifacts=[out.still, out.success, out.summary],
+        artifacts=[out.still, out.success, out.learning, out.summary],
     )
 
 

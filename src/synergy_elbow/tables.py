@@ -517,10 +517,19 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "closed_loop_conditions",
-            1,
+            2,
             {"condition": "str"},
             extra_ok=True,
-            description="closed-loop success, movement time, compensation per condition",
+            description="closed-loop success, movement time, path efficiency, compensation "
+            "per condition, each with its SD over users",
+        ),
+        Schema(
+            "closed_loop_learning",
+            1,
+            {"condition": "str", "block": "int"},
+            extra_ok=True,
+            description="closed-loop learning curves: success, movement time and trunk "
+            "compensation per condition and block, with their SD over users",
         ),
         # the final study tables (results/study<N>/tables/*.parquet)
         Schema(

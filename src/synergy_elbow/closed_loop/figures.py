@@ -21,30 +21,65 @@ def condition_order(conditions: Sequence[str]) -> list[str]:
     return [c for c in order if c in set(conditions)]
 
 
+MEASURES = (
+    "movement_time_s",
+    "path_efficiency",
+    "shoulder_excursion_deg",
+    "trunk_excursion_deg",
+    "shoulder_displacement_cm",
+)
+"""The per-condition measures, each reported as the mean over episodes and the SD over
+users of each user's mean (``<measure>_sd_users``)."""
+
+
 def conditions_table(episodes: pd.DataFrame) -> pd.DataFrame:
-    """Per condition: episodes, touched, success, the source's all-8 criterion (share of
-    subject x repetition runs that touched all targets), movement time, path ratio,
-    compensation and settling."""
+    """Per condition: episodes, touched, success (and its SD over users), the source's
+    all-8 criterion (share of subject x block runs that touched all targets), movement time,
+    path efficiency (straight / travelled), shoulder and trunk compensation and the
+    shoulder's displacement, each with its spread over users, settling, and the gap to the
+    oracle."""
+    episodes = episodes.assign(path_efficiency=1.0 / episodes["path_ratio"])
     runs = episodes.groupby(["condition", "subject", "repetition"])["touched"].all()
     all8 = runs.groupby("condition").agg(["sum", "size"])
     g = episodes.groupby("condition")
+    per_user = episodes.groupby(["condition", "subject"])
     out = pd.DataFrame(
         {
             "episodes": g.size(),
             "touched": g["touched"].sum().astype("int64"),
             "success_pct": 100 * g["touched"].mean(),
+            "success_pct_sd_users": 100 * per_user["touched"].mean().groupby("condition").std(),
             "all_targets_runs": all8["sum"].astype("int64"),
             "runs": all8["size"].astype("int64"),
-            "movement_time_s": g["movement_time_s"].mean(),
             "path_ratio": g["path_ratio"].mean(),
-            "shoulder_excursion_deg": g["shoulder_excursion_deg"].mean(),
             "settled_pct": 100 * g["settled"].mean(),
         }
     )
+    for name in MEASURES:
+        out[name] = g[name].mean()
+        out[f"{name}_sd_users"] = per_user[name].mean().groupby("condition").std()
     oracle = out["success_pct"].get("oracle", np.nan)
     out["gap_to_oracle_pct"] = out["success_pct"] - oracle
     order = condition_order(out.index)
     return out.loc[order].reset_index().rename(columns={"index": "condition"})
+
+
+def learning_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """The learning curves: per condition and block, success and movement time (means over
+    episodes) and the trunk's compensation, with the SD over users of each user's mean."""
+    per_user = (
+        episodes.groupby(["condition", "block", "subject"])
+        .agg(
+            success_pct=("touched", "mean"),
+            movement_time_s=("movement_time_s", "mean"),
+            trunk_excursion_deg=("trunk_excursion_deg", "mean"),
+        )
+        .assign(success_pct=lambda d: 100 * d["success_pct"])
+    )
+    by = per_user.groupby(["condition", "block"])
+    out = by.mean().join(by.std().add_suffix("_sd_users")).reset_index()
+    rank = out["condition"].map({c: k for k, c in enumerate(condition_order(out["condition"]))})
+    return out.assign(rank=rank).sort_values(["rank", "block"]).drop(columns="rank")
 
 
 def best_model(table: pd.DataFrame) -> str | None:
@@ -57,23 +92,60 @@ def best_model(table: pd.DataFrame) -> str | None:
 
 
 def plot_success(table: pd.DataFrame, episodes: pd.DataFrame, path: str) -> None:
-    """Bars of success per condition and the movement times of the touched reaches."""
+    """Success per condition (bars: all users; dots: each user) and the movement times of
+    the touched reaches (boxes over reaches, dots: each user's mean)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     order = list(table["condition"])
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    a.bar(order, table["success_pct"], color="tab:blue")
-    a.set_ylabel("targets touched (%)")
-    a.set_ylim(0, 105)
+    users = episodes.groupby(["condition", "subject"]).agg(
+        success=("touched", "mean"), time=("movement_time_s", "mean")
+    )
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.5))
+    a.bar(order, table["success_pct"], color="tab:blue", alpha=0.6)
     times = [episodes.loc[episodes["condition"] == c, "movement_time_s"].dropna() for c in order]
     b.boxplot(times, tick_labels=order)
+    for k, c in enumerate(order):
+        mine = users.loc[c] if c in users.index.get_level_values(0) else users.iloc[:0]
+        jitter = np.linspace(-0.15, 0.15, max(len(mine), 1))[: len(mine)]
+        a.scatter(k + jitter, 100 * mine["success"], color="k", s=12, zorder=3)
+        b.scatter(k + 1 + jitter, mine["time"], color="k", s=12, zorder=3)
+    a.set_ylabel("targets touched (%): all users (bar), each user (dots)")
+    a.set_ylim(0, 105)
     b.set_ylabel("movement time of touched reaches (s)")
     for ax in (a, b):
         ax.tick_params(axis="x", rotation=30)
-    fig.suptitle("Closed loop: success and movement time per condition")
+    fig.suptitle("Closed loop: success and movement time per condition, spread over users")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_learning(learning: pd.DataFrame, path: str) -> None:
+    """The learning curves: success and movement time per block, each condition a line
+    (mean over users, band: SD over users)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    columns = ("success_pct", "movement_time_s", "trunk_excursion_deg")
+    labels = ("targets touched (%)", "movement time (s)", "trunk range beyond intact (deg)")
+    for condition, rows in learning.groupby("condition", sort=False):
+        for ax, column in zip(axes, columns, strict=True):
+            mean, sd = rows[column].to_numpy(float), rows[f"{column}_sd_users"].to_numpy(float)
+            line = ax.plot(rows["block"], mean, marker="o", label=condition)[0]
+            ax.fill_between(rows["block"], mean - sd, mean + sd, color=line.get_color(), alpha=0.15)
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_xlabel("block (every target once)")
+        ax.set_ylabel(label)
+        ax.set_xticks(sorted(learning["block"].unique()))
+    axes[0].set_ylim(0, 105)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Closed loop: learning the prosthesis over blocks (mean, band: SD over users)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -249,6 +321,11 @@ def animate(
     return renderer
 
 
+def _sd(value: float, spec: str) -> str:
+    """An SD over users, or n/a for a single user."""
+    return "n/a" if not np.isfinite(value) else format(value, spec)
+
+
 def summary_markdown(
     table: pd.DataFrame, *, synthetic: bool, renderer: str, radius_m: float
 ) -> str:
@@ -271,16 +348,19 @@ def summary_markdown(
         f"condition runs the same users, targets and noise; touched = the fingertip within "
         f"{radius_m * 100:.0f} cm of the target within the time limit.",
         "",
-        "| condition | touched | success | all 8 touched (runs) | movement time | path / straight "
-        "| shoulder excursion beyond intact | settled |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| condition | touched | success (SD over users) | all 8 touched (runs) | movement time "
+        "| path efficiency | shoulder excursion beyond intact | trunk range beyond intact "
+        "| shoulder displacement | settled |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in table.itertuples(index=False):
         mt = "n/a" if not np.isfinite(r.movement_time_s) else f"{r.movement_time_s:.2f} s"
         lines.append(
-            f"| {r.condition} | {r.touched} of {r.episodes} | {r.success_pct:.0f} % | "
-            f"{r.all_targets_runs} of {r.runs} | {mt} | {r.path_ratio:.2f} | "
-            f"{r.shoulder_excursion_deg:+.1f}° | {r.settled_pct:.0f} % |"
+            f"| {r.condition} | {r.touched} of {r.episodes} | {r.success_pct:.0f} % "
+            f"({_sd(r.success_pct_sd_users, '.0f')} %) | {r.all_targets_runs} of {r.runs} | {mt} "
+            f"| {r.path_efficiency:.2f} | {r.shoulder_excursion_deg:+.1f}° "
+            f"| {r.trunk_excursion_deg:+.1f}° | {r.shoulder_displacement_cm:.1f} cm "
+            f"| {r.settled_pct:.0f} % |"
         )
     best = best_model(table)
     by = table.set_index("condition")
