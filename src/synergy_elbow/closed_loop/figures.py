@@ -2,14 +2,14 @@
 
 import logging
 import os
+import re
 from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 
 from synergy_elbow.closed_loop.sim import BASELINES, ORACLE_MIN_PCT
-from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, User
-from synergy_elbow.drl.arm import JOINTS
+from synergy_elbow.closed_loop.user import User
 
 log = logging.getLogger(__name__)
 
@@ -185,73 +185,207 @@ def plot_paths(frames: pd.DataFrame, targets: dict, path: str, *, subject: str) 
 
 def _episode_frames(frames: pd.DataFrame, condition: str, step: int) -> pd.DataFrame:
     part = frames[frames["condition"] == condition].sort_values(["target", "phase", "t_s"])
-    return part.groupby("target", group_keys=False).apply(lambda g: g.iloc[::step])
+    return part[part.groupby("target").cumcount() % step == 0]
 
 
-def _qpos(row) -> np.ndarray:
-    angles = {j: row[j] for j in SHOULDER_JOINTS} | {"el_x": row["el_x"], "el_y": row["el_y"]}
-    return np.deg2rad([angles.get(j, 0.0) for j in JOINTS])
+SCENE_PANEL = (640, 360)
+"""Width and height of one condition's panel; two panels a row, so 4 conditions fill
+1280 x 720."""
+TRUNK_HINGES = (("tr_rot", "0 1 0", 1.0), ("tr_bend", "1 0 0", 1.0), ("tr_flex", "0 0 1", -1.0))
+"""The scene's trunk hinges, outermost first, with the sign of each angle: the order and
+signs of ``user.trunk_matrix`` (``Ry(tr_rot) Rx(tr_bend) Rz(-tr_flex)``)."""
+HEAD_HINGES = (("hd_y", "0 1 0"), ("hd_x", "0 0 1"), ("hd_z", "1 0 0"))
+"""The head's hinges, outermost first: ``R_head = Ry(hd_y) Rz(hd_x) Rx(hd_z)``
+(docs/conventions.md)."""
+TARGET_COLOURS = {
+    "waiting": (0.6, 0.6, 0.6, 0.5),
+    "current": (0.95, 0.1, 0.1, 0.95),
+    "touched": (0.2, 0.8, 0.2, 0.9),
+}
+"""A target grey until it is the one to reach, red then, green once touched."""
 
 
-def _scene_xml(user: User) -> str:
-    """A camera in front of, above and to the right of the reaching workspace (Y up, the
-    model's frame) and a light above it."""
-    s = np.asarray(user.traits.segments.shoulder, float)
-    centre = s + np.array([0.35, -0.15, 0.05])
-    pos = centre + np.array([1.1, 0.45, 0.75])
-    forward = (centre - pos) / np.linalg.norm(centre - pos)
-    up = np.array([0.0, 1.0, 0.0]) - forward * forward[1]
-    up /= np.linalg.norm(up)
-    right = np.cross(forward, up)
-    axes = " ".join(f"{v:.5f}" for v in (*right, *up))
-    light = centre + np.array([0.5, 1.5, 0.5])
-    return (
-        f'<camera name="view" pos="{pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}" xyaxes="{axes}"/>'
-        f'<light pos="{light[0]:.3f} {light[1]:.3f} {light[2]:.3f}" dir="-0.3 -1 -0.3" '
-        'diffuse="0.9 0.9 0.9"/>'
-    )
+def _v(p) -> str:
+    return " ".join(f"{float(x):.5f}" for x in p)
 
 
-def _mujoco_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) -> list:
-    """Offscreen MuJoCo renders (EGL), one RGB image per condition and frame."""
-    import mujoco
-
+def _arm_body(user: User, at: np.ndarray) -> str:
+    """The study-2 MJCF's right arm (its joints and segments), placed at ``at`` in its
+    parent's frame."""
     from synergy_elbow.cohort.geometry import p3_rest
     from synergy_elbow.drl.arm import ArmConfig, build_mjcf
 
-    xml = build_mjcf(
-        ArmConfig(), user.traits.segments, p3_rest(user.cohort, user.traits), user.targets
+    xml = build_mjcf(ArmConfig(), user.traits.segments, p3_rest(user.cohort, user.traits), {})
+    arm = xml[xml.index('<body name="upper_arm"') : xml.index("</worldbody>")].rstrip()
+    head, rest = arm.split(">", 1)
+    return re.sub(r'pos="[^"]*"', f'pos="{_v(at)}"', head, count=1) + ">" + rest
+
+
+def _camera(user: User) -> str:
+    """A camera in front of, above and to the right of the reaching workspace."""
+    centre = np.asarray(user.traits.segments.shoulder, float) + np.array([0.35, -0.15, 0.05])
+    pos = centre + np.array([1.7, 0.45, 0.55])
+    forward = (centre - pos) / np.linalg.norm(centre - pos)
+    up = np.array([0.0, 1.0, 0.0]) - forward * forward[1]
+    up /= np.linalg.norm(up)
+    light = centre + np.array([0.5, 1.5, 0.5])
+    return (
+        f'<camera name="view" pos="{_v(pos)}" xyaxes="{_v((*np.cross(forward, up), *up))}"/>'
+        f'<light pos="{_v(light)}" dir="-0.3 -1 -0.3" diffuse="0.8 0.8 0.8"/>'
     )
-    xml = xml.replace("<worldbody>", "<worldbody>" + _scene_xml(user), 1)
-    visual = '<visual><headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/></visual>'
-    model = mujoco.MjModel.from_xml_string(xml.replace("<worldbody>", visual + "<worldbody>", 1))
+
+
+def _chair(hip: np.ndarray) -> str:
+    """A chair under the hip and a floor, m (the seat 0.45 m above the floor)."""
+    seat = hip[1] - 0.05
+    floor = seat - 0.45
+    wood = 'rgba="0.45 0.3 0.2 1"'
+    return (
+        f'<geom name="floor" type="plane" pos="0 {floor:.4f} 0" zaxis="0 1 0" size="3 3 0.1" '
+        'material="floor"/>'
+        f'<geom name="seat" type="box" pos="{hip[0] - 0.05:.4f} {seat - 0.03:.4f} 0" '
+        f'size="0.24 0.03 0.24" {wood}/>'
+        f'<geom name="chair_back" type="box" pos="{hip[0] - 0.3:.4f} {seat + 0.25:.4f} 0" '
+        f'size="0.03 0.28 0.24" {wood}/>'
+        f'<geom name="chair_legs" type="box" pos="{hip[0] - 0.05:.4f} {(seat + floor) / 2:.4f} 0" '
+        f'size="0.2 {(seat - floor) / 2 - 0.03:.4f} 0.2" {wood}/>'
+    )
+
+
+def _body(user: User) -> str:
+    """The trunk about the hip (3 hinges) with the shoulders, the left arm at rest, the head
+    that turns (3 hinges) and the right arm of the closed loop."""
+    seg, hip = user.traits.segments, np.asarray(user.traits.hip_m, float)
+    right, left = np.asarray(seg.shoulder, float) - hip, np.asarray(seg.shoulder, float) - hip
+    left[2] = -left[2]
+    elbow = left + np.array([0.02, -seg.upper_arm_m, -0.02])
+    wrist = elbow + np.array([seg.forearm_m, 0.0, 0.04])
+    neck = -hip + np.array([0.0, 0.03, 0.0])
+    eye_y = 0.12 * user.traits.stature_m - 0.03  # cohort.head's eye, above the neck
+    skin, cloth = 'rgba="0.85 0.66 0.55 1"', 'rgba="0.25 0.35 0.55 1"'
+    trunk = "".join(
+        f'<joint name="{n}" type="hinge" axis="{a}" range="-90 90"/>' for n, a, _ in TRUNK_HINGES
+    )
+    head = "".join(
+        f'<joint name="{n}" type="hinge" axis="{a}" range="-90 90"/>' for n, a in HEAD_HINGES
+    )
+    return f"""<body name="trunk" pos="{_v(hip)}">{trunk}
+      <geom name="torso" type="capsule" fromto="0 0.05 0 {_v(neck)}" size="0.13" {cloth}/>
+      <geom name="shoulders" type="capsule" fromto="{_v(left)} {_v(right)}" size="0.05"
+            {cloth}/>
+      <geom name="left_upper_arm" type="capsule" fromto="{_v(left)} {_v(elbow)}" size="0.045"
+            {skin}/>
+      <geom name="left_forearm" type="capsule" fromto="{_v(elbow)} {_v(wrist)}" size="0.035"
+            {skin}/>
+      <body name="head" pos="{_v(neck)}">{head}
+        <geom name="neck" type="capsule" fromto="0 0 0 0 0.08 0" size="0.05" {skin}/>
+        <geom name="skull" type="sphere" pos="0 {eye_y + 0.02:.4f} 0" size="0.1" {skin}/>
+        <geom name="nose" type="sphere" pos="0.1 {eye_y:.4f} 0" size="0.02" {skin}/>
+      </body>
+      {_arm_body(user, right)}
+    </body>"""
+
+
+def _scene_xml(user: User) -> str:
+    """The seated user as a reader recognises it: chair and floor, the trunk that leans, the
+    head that turns, the left arm at rest, the right arm of the closed loop and the eight
+    targets (Y up, the world: the upright thorax frame)."""
+    targets = "".join(
+        f'<site name="target{k}" pos="{_v(p)}" size="0.03" rgba="0.6 0.6 0.6 0.5"/>'
+        for k, p in sorted(user.targets.items())
+    )
+    width, height = SCENE_PANEL
+    return f"""<mujoco model="closed_loop_scene">
+  <compiler angle="degree" autolimits="true"/>
+  <visual><headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <global offwidth="{width}" offheight="{height}"/></visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.8" rgb2="0.7 0.7 0.68"
+             width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="8 8"/>
+  </asset>
+  <worldbody>
+    {_camera(user)}
+    {_chair(np.asarray(user.traits.hip_m, float))}
+    {targets}
+    {_body(user)}
+  </worldbody>
+</mujoco>"""
+
+
+def _scene_qpos(model, row) -> np.ndarray:
+    """The scene's joint angles (rad) of one frame: trunk, head, arm (0 where absent)."""
+    import mujoco
+
+    qpos = np.zeros(model.nq)
+    signs = {n: sign for n, _, sign in TRUNK_HINGES}
+    for j in range(model.njnt):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        value = float(row[name]) if name in row.index else 0.0
+        qpos[model.jnt_qposadr[j]] = np.deg2rad(value * signs.get(name, 1.0))
+    return qpos
+
+
+def _target_states(seq: pd.DataFrame, i: int, user: User, radius_m: float) -> dict[int, str]:
+    """Each target's state at frame ``i`` (``TARGET_COLOURS``' keys)."""
+    upto = seq.iloc[: i + 1]
+    states = {k: "waiting" for k in user.targets}
+    for target, part in upto.groupby("target"):
+        tip = part[["x_m", "y_m", "z_m"]].to_numpy(float)
+        if (np.linalg.norm(tip - user.targets[int(target)], axis=1) <= radius_m).any():
+            states[int(target)] = "touched"
+    current = int(seq.iloc[i]["target"])
+    if states[current] != "touched":
+        states[current] = "current"
+    return states
+
+
+def _mujoco_frames(
+    user: User, sequences: dict[str, pd.DataFrame], *, radius_m: float = 0.05
+) -> list:
+    """Offscreen MuJoCo renders (EGL) of the seated scene, the conditions in a grid of
+    ``SCENE_PANEL`` panels two a row, each labelled."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(_scene_xml(user))
     data = mujoco.MjData(model)
-    renderer = mujoco.Renderer(model, size, size)
+    width, height = SCENE_PANEL
+    renderer = mujoco.Renderer(model, height, width)
+    sites = {k: model.site(f"target{k}").id for k in user.targets}
     out = []
-    n = max(len(s) for s in sequences.values())
-    for i in range(n):
+    for i in range(max(len(s) for s in sequences.values())):
         images = []
         for seq in sequences.values():
-            row = seq.iloc[min(i, len(seq) - 1)]
-            data.qpos[:] = _qpos(row)
+            k = min(i, len(seq) - 1)
+            for target, state in _target_states(seq, k, user, radius_m).items():
+                model.site_rgba[sites[target]] = TARGET_COLOURS[state]
+            data.qpos[:] = _scene_qpos(model, seq.iloc[k])
             mujoco.mj_kinematics(model, data)
-            mujoco.mj_camlight(model, data)  # the camera and light follow the new pose
+            mujoco.mj_camlight(model, data)
             renderer.update_scene(data, camera="view")
             images.append(renderer.render().copy())
-        out.append(_labelled(np.concatenate(images, axis=1), list(sequences), size))
+        out.append(_grid(images, list(sequences), (width, height)))
     renderer.close()
     return out
 
 
-def _labelled(image: np.ndarray, names: Sequence[str], size: int) -> np.ndarray:
-    """The condition's name at the top of each panel."""
-    from PIL import Image, ImageDraw
+def _grid(images: list[np.ndarray], names: Sequence[str], panel: tuple[int, int]) -> np.ndarray:
+    """The panels two a row (white where the last row is short), each with its condition's
+    name in large type."""
+    from PIL import Image, ImageDraw, ImageFont
 
-    picture = Image.fromarray(image)
-    draw = ImageDraw.Draw(picture)
-    for k, name in enumerate(names):
-        draw.text((k * size + 8, 6), name, fill=(255, 255, 255))
-    return np.asarray(picture)
+    width, height = panel
+    cols = 2 if len(images) > 1 else 1
+    rows = -(-len(images) // cols)
+    canvas = Image.new("RGB", (cols * width, rows * height), (255, 255, 255))
+    draw = ImageDraw.Draw(canvas)
+    font = ImageFont.load_default(size=28)
+    for k, (image, name) in enumerate(zip(images, names, strict=True)):
+        x, y = (k % cols) * width, (k // cols) * height
+        canvas.paste(Image.fromarray(image), (x, y))
+        draw.rectangle((x, y, x + 16 + 16 * len(name), y + 40), fill=(0, 0, 0))
+        draw.text((x + 8, y + 4), name, fill=(255, 255, 255), font=font)
+    return np.asarray(canvas)
 
 
 def _matplotlib_frames(user: User, sequences: dict[str, pd.DataFrame], size: int) -> list:
@@ -307,18 +441,42 @@ def animate(
     step = max(int(round(120 / fps)), 1)
     sequences = {c: _episode_frames(frames, c, step) for c in conditions}
     try:
-        images, renderer = _mujoco_frames(user, sequences, size), "mujoco-egl"
+        images, renderer = _mujoco_frames(user, sequences), "mujoco-egl"
     except Exception as err:  # no GL context on this machine
         log.warning("MuJoCo offscreen rendering failed (%s); falling back to matplotlib", err)
         images, renderer = _matplotlib_frames(user, sequences, size), "matplotlib"
     pictures = [Image.fromarray(im) for im in images]
+    pictures[len(pictures) // 2].save(still_path)
+    frames_gif = _shared_palette(pictures)
     tmp = gif_path + ".tmp.gif"
-    pictures[0].save(
-        tmp, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0
+    frames_gif[0].save(
+        tmp,
+        save_all=True,
+        append_images=frames_gif[1:],
+        duration=int(1000 / fps),
+        loop=0,
+        optimize=True,
     )
     os.replace(tmp, gif_path)
-    pictures[len(pictures) // 2].save(still_path)
     return renderer
+
+
+def _shared_palette(pictures: list, *, colours: int = 128, samples: int = 8) -> list:
+    """The frames on one palette of ``colours`` drawn from ``samples`` frames across the
+    sequence, without dithering: a 1280 x 720 animation about a quarter of the size of
+    per-frame palettes (17 MB against 4-5 MB measured for 188 frames)."""
+    from PIL import Image
+
+    picks = [pictures[k] for k in np.linspace(0, len(pictures) - 1, samples).astype(int)]
+    width, height = picks[0].size
+    mosaic = Image.new("RGB", (width, height * len(picks) + 30))
+    for k, picture in enumerate(picks):
+        mosaic.paste(picture, (0, k * height))
+    for k, rgba in enumerate(TARGET_COLOURS.values()):  # the targets' states stay exact
+        colour = tuple(int(255 * c) for c in rgba[:3])
+        mosaic.paste(colour, (k * 60, height * len(picks), k * 60 + 60, height * len(picks) + 30))
+    palette = mosaic.quantize(colors=colours, method=Image.Quantize.MEDIANCUT)
+    return [p.quantize(palette=palette, dither=Image.Dither.NONE) for p in pictures]
 
 
 def _sd(value: float, spec: str) -> str:
