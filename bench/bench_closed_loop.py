@@ -20,6 +20,7 @@ import torch
 from bench_realtime import default_model
 from common import ROOT, cpu_model
 
+from synergy_elbow.closed_loop import user as user_module
 from synergy_elbow.closed_loop.run import episode_noise, sources
 from synergy_elbow.closed_loop.sim import run_episode
 from synergy_elbow.closed_loop.slices import ControlConfig, TaskConfig
@@ -31,13 +32,13 @@ from synergy_elbow.realtime.export import load_realtime
 def _time(user, name, exports, *, control, task, targets, seed) -> dict:
     frames, cpu = 0, 0.0
     arm_calls = [0]
-    original = user.intact_elbow
+    original = user_module._joint_angles  # the redundancy resolution a computed call runs
 
     def counted(*args, **kwargs):
         arm_calls[0] += 1
         return original(*args, **kwargs)
 
-    user.intact_elbow = counted
+    user_module._joint_angles = counted
     learned = None if name == "intact" else ElbowModel(control.learning_rate)  # as run_subject
     try:
         for target in range(1, targets + 1):
@@ -51,7 +52,7 @@ def _time(user, name, exports, *, control, task, targets, seed) -> dict:
             cpu += time.process_time() - start
             frames += len(path)
     finally:
-        user.intact_elbow = original
+        user_module._joint_angles = original
     return {
         "frames": frames,
         "cpu_s": cpu,
@@ -72,7 +73,7 @@ def main() -> None:
     tip = user.rest_tip
     start = time.process_time()
     for _ in range(200):
-        user.intact_elbow(tip)
+        user.intact_elbow(tip + 1e-9 * _)  # a new point each call (the last is kept)
     arm_us = 1e6 * (time.process_time() - start) / 200
     with tempfile.TemporaryDirectory() as tmp:
         exports = {"model": load_realtime(default_model(Path(tmp), variant="float32"))}

@@ -96,6 +96,7 @@ class User:
         self._jac = np.zeros((3, self.model.nv))
         self.range_deg = {j: ArmConfig().range_deg[j] for j in JOINTS}
         self.hip = np.asarray(self.traits.hip_m, float)
+        self._last_intact: tuple[bytes, FloatArray] | None = None
         self.rest_tip = self.tip(*self.rest())
 
     def _set(self, shoulder: FloatArray, elbow: FloatArray) -> None:
@@ -150,11 +151,18 @@ class User:
     def intact_elbow(self, tip: FloatArray, trunk: FloatArray = UPRIGHT) -> FloatArray:
         """The elbow the user's own arm would have with the fingertip at ``tip`` (world),
         the trunk at ``trunk``: the cohort's redundancy resolution (preferred swivel,
-        palm-down pronation share) of that point in the thorax frame."""
+        palm-down pronation share) of that point in the thorax frame. The last answer is
+        kept: a frame that asks twice for the same point (the oracle's command and the
+        user's intention) pays once (0.7 ms a call here, bench/bench_closed_loop.py)."""
         tip = self.to_thorax(tip, trunk)
+        key = tip.tobytes()
+        if self._last_intact is not None and self._last_intact[0] == key:
+            return self._last_intact[1].copy()
         swivel = _style_swivel(self.cohort, "P3", self.traits, self.rest_tip, tip[None, :])
         angles = _joint_angles(self.cohort, self.traits, tip[None, :], swivel)
-        return np.array([angles["el_x"][0], angles["el_y"][0]])
+        elbow = np.array([angles["el_x"][0], angles["el_y"][0]])
+        self._last_intact = (key, elbow)
+        return elbow.copy()
 
     def head(self, target: FloatArray | None) -> FloatArray:
         """Head angles (hd_x, hd_y, hd_z) looking at ``target`` (None: neutral), deg."""
