@@ -379,3 +379,25 @@ def test_per_condition_spread_is_over_users_and_learning_is_per_block():
     assert curve.loc[("intact", 1), "movement_time_s"] == pytest.approx(0.7)
     assert curve.loc[("intact", 2), "movement_time_s"] == pytest.approx(0.6)
     assert curve.loc[("oracle", 2), "trunk_excursion_deg"] == pytest.approx(2.0)
+
+
+def test_the_goal_is_judged_on_the_best_strategy_other_than_intact_and_oracle():
+    from synergy_elbow.closed_loop.figures import goal_check
+
+    table = pd.DataFrame(
+        {
+            "condition": ["intact", "oracle", "g_6dof", "compensation", "locked"],
+            "success_pct": [100.0, 100.0, 99.5, 100.0, 60.0],
+            "movement_time_s": [0.50, 0.52, 0.53, 0.70, 0.60],
+            "trunk_excursion_deg": [0.0, 3.0, 2.0, 12.0, 15.0],
+        }
+    )
+    goal = goal_check(table)
+    assert goal["condition"] == "compensation"  # most touched first
+    assert goal["met"] == {
+        "success_pct": True,
+        "movement_time_ratio": False,
+        "trunk_excursion_deg": False,
+    }
+    better = goal_check(table[table["condition"] != "compensation"])
+    assert better["condition"] == "g_6dof" and all(better["met"].values())

@@ -91,6 +91,35 @@ def best_model(table: pd.DataFrame) -> str | None:
     return str(ranked["condition"].iloc[0])
 
 
+GOAL = {"success_pct": 99.0, "movement_time_ratio": 1.10, "trunk_excursion_deg": 5.0}
+"""Issue 26's goal for the best strategy other than intact and oracle: success at least
+99 %, movement time within 10 % of the intact user's, trunk excursion within 5 deg of it."""
+
+
+def goal_check(table: pd.DataFrame) -> dict:
+    """The best strategy other than intact and oracle (most touched, then the shortest
+    movement time) against ``GOAL``: its values, each criterion met or not."""
+    by = table.set_index("condition")
+    others = by.drop(index=[c for c in ("intact", "oracle") if c in by.index])
+    if others.empty:
+        return {}
+    best = others.sort_values(["success_pct", "movement_time_s"], ascending=[False, True]).iloc[0]
+    ratio = best["movement_time_s"] / by.loc["intact", "movement_time_s"]
+    return {
+        "condition": str(best.name),
+        "success_pct": float(best["success_pct"]),
+        "movement_time_ratio": float(ratio),
+        "trunk_excursion_deg": float(best["trunk_excursion_deg"]),
+        "met": {
+            "success_pct": bool(best["success_pct"] >= GOAL["success_pct"]),
+            "movement_time_ratio": bool(ratio <= GOAL["movement_time_ratio"]),
+            "trunk_excursion_deg": bool(
+                abs(best["trunk_excursion_deg"]) <= GOAL["trunk_excursion_deg"]
+            ),
+        },
+    }
+
+
 def plot_success(table: pd.DataFrame, episodes: pd.DataFrame, path: str) -> None:
     """Success per condition (bars: all users; dots: each user) and the movement times of
     the touched reaches (boxes over reaches, dots: each user's mean)."""
@@ -523,6 +552,18 @@ def summary_markdown(
     best = best_model(table)
     by = table.set_index("condition")
     intact, oracle = by.loc["intact"], by.loc["oracle"]
+    goal = goal_check(table)
+    if goal:
+        verdict = "met" if all(goal["met"].values()) else "not met"
+        lines += [
+            "",
+            f"The goal (issue 26) for the best strategy other than intact and oracle, "
+            f"`{goal['condition']}` here: success {goal['success_pct']:.0f} % (at least "
+            f"{GOAL['success_pct']:.0f} %), movement time {goal['movement_time_ratio']:.2f} of "
+            f"the intact user's (at most {GOAL['movement_time_ratio']:.2f}), trunk range "
+            f"{goal['trunk_excursion_deg']:+.1f}° beyond it (within "
+            f"±{GOAL['trunk_excursion_deg']:.0f}°): **{verdict}**.",
+        ]
     valid = oracle["success_pct"] >= ORACLE_MIN_PCT
     lines += [
         "",
@@ -548,6 +589,6 @@ def summary_markdown(
         ],
         "",
         f"The animation ({renderer}) shows one user reaching every target with the intact arm, "
-        "the locked elbow and the best export side by side.",
+        "the oracle, the locked elbow and the best export side by side.",
     ]
     return "\n".join(lines) + "\n"
