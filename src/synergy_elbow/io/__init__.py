@@ -30,6 +30,7 @@ from synergy_elbow.io.axis_csv import (
     read_axis_csv,
 )
 from synergy_elbow.io.bvh import BvhMotion, Joint, read_bvh, read_hierarchy, rest_position
+from synergy_elbow.io.mapped import mapped_columns, read_mapped_csv
 from synergy_elbow.io.plain import (
     EVENT_COLUMNS,
     RecordingError,
@@ -66,13 +67,20 @@ _OPTIONS = {
     "columns",
     "parents",
     "check_arm_side",
+    "column_map",
+    "angle_unit",
+    "source_fs_hz",
+    "time_column",
     *_JOINT_OPTIONS,
 }
 
 
-def recording_format(path: str | os.PathLike) -> str:
-    """``"bvh"``, ``"axis_csv"`` or ``"plain"``, from the content (the suffix breaks a tie:
+def recording_format(path: str | os.PathLike, *, column_map: Any = None) -> str:
+    """``"mapped"`` when a ``column_map`` is given (declared, never guessed); else
+    ``"bvh"``, ``"axis_csv"`` or ``"plain"``, from the content (the suffix breaks a tie:
     an empty or unreadable file is judged by its extension)."""
+    if column_map is not None:
+        return "mapped"
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -233,12 +241,17 @@ def load_recording(path: str | os.PathLike, /, **options: Any) -> pd.DataFrame:
     sits on the body's right in the rest pose [True]. The plain CSV must already be at
     ``fs_hz``; BVH and Axis Neuron CSV exports are resampled to it. ``DataFrame.attrs``
     carries ``format``, ``source_fs_hz`` and, for BVH, ``segments`` (lengths in metres).
+    A ``column_map`` declares another lab's joint-angle CSV (``io.mapped``; with
+    ``angle_unit`` deg | rad [deg] and either ``time_column`` or ``source_fs_hz``); it is
+    resampled like BVH. The options of other formats are ignored for it.
     """
     _check_options(options)
     path = Path(path)
     fs_hz = float(options.get("fs_hz", 120.0))
-    kind = recording_format(path)
-    if kind == "plain":
+    kind = recording_format(path, column_map=options.get("column_map"))
+    if kind == "mapped":
+        df = _mapped(path, options, fs_hz)
+    elif kind == "plain":
         df = read_plain_csv(path)
         check_plain_rate(path, df, fs_hz)
         df.attrs |= {"format": "plain", "source_fs_hz": fs_hz}
@@ -266,11 +279,34 @@ def load_recording(path: str | os.PathLike, /, **options: Any) -> pd.DataFrame:
     return df
 
 
+def _mapped(path: Path, options: dict[str, Any], fs_hz: float) -> pd.DataFrame:
+    """A mapped joint-angle CSV resampled to ``fs_hz``; times from its first frame's."""
+    angles, fs_in, t0 = read_mapped_csv(
+        path,
+        column_map=options["column_map"],
+        angle_unit=options.get("angle_unit", "deg"),
+        time_column=options.get("time_column"),
+        source_fs_hz=options.get("source_fs_hz"),
+    )
+    fs_in = _nominal_rate(1.0 / fs_in, fs_hz)
+    method = options.get("resample", "poly")
+    df = resample_angles(
+        angles, fs_in_hz=fs_in, fs_out_hz=fs_hz, method="linear" if method == "slerp" else method
+    )
+    df["time_s"] += t0
+    df.attrs |= {"format": "mapped", "source_fs_hz": fs_in}
+    return df
+
+
 def available_columns(path: str | os.PathLike, /, **options: Any) -> list[str]:
     """The SPEC §2 angle columns a recording can provide, read cheaply (header/hierarchy)."""
     _check_options(options)
     path = Path(path)
-    kind = recording_format(path)
+    kind = recording_format(path, column_map=options.get("column_map"))
+    if kind == "mapped":
+        return mapped_columns(
+            path, column_map=options["column_map"], time_column=options.get("time_column")
+        )
     if kind == "plain":
         return [c for c in header_columns(path) if c in ANGLE_COLUMNS]
     names = _joint_names(options)

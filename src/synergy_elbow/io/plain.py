@@ -130,11 +130,12 @@ def _split_checked(path: Path, text: str) -> list[str]:
     return lines
 
 
-def _parse_numeric(path: Path, lines: list[str]) -> pd.DataFrame:
+def _parse_numeric(path: Path, lines: list[str], only: list[str] | None = None) -> pd.DataFrame:
+    """The columns (all, or ``only`` these) as floats; a non-number fails naming its line."""
     raw = pd.read_csv(io.StringIO("\n".join(lines)), dtype=str, keep_default_na=False)
     raw.columns = [c.strip() for c in raw.columns]
     out = {}
-    for col in raw.columns:
+    for col in raw.columns if only is None else only:
         text = raw[col].str.strip()
         values = pd.to_numeric(text.replace({"": "nan", "NaN": "nan"}), errors="coerce")
         bad = values.isna() & ~text.str.lower().isin(["", "nan"])
