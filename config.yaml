@@ -158,7 +158,7 @@ data:
     head_duration_s: [0.4, 0.6]
     # per-subject resting head pitch, deg
     head_neutral_pitch_deg: [-15.0, -5.0]
-  # reading BVH and Axis Neuron CSV exports (source=folder)
+  # reading BVH, Axis Neuron and mapped CSV exports (source=folder)
   importer:
     # skeleton joint of the thorax (shoulder and head angles are relative to it); Perception Neuron: Spine3
     trunk_joint: "Spine3"
@@ -180,6 +180,14 @@ data:
     max_target_distance_m: null
     # a BVH's upper_arm_joint must sit on the body's right (-X) of trunk_joint in the rest pose, else its Left/Right labels look swapped and the file is refused; false = a skeleton mirrored on purpose (docs/importing.md)
     check_arm_side: true
+    # declares every recording another lab's joint-angle CSV: SPEC §2 column -> source column name, or {column, sign, offset_deg}; null = BVH, Axis Neuron or plain CSV by content (docs/importing.md)
+    column_map: null
+    # unit of a mapped CSV's angles (column_map only)
+    angle_unit: "deg"
+    # frame rate of a mapped CSV without a time column, Hz; null = time_column gives the times (column_map only)
+    source_fs_hz: null
+    # a mapped CSV's column of times in seconds; null = none, source_fs_hz gives the rate (column_map only)
+    time_column: null
 # SPEC §4 preprocessing
 preprocess:
   # pipeline sampling rate, Hz (SPEC §2: 120)

@@ -88,6 +88,14 @@ class RuleSlice(_Strict):
         return self.model_dump(mode="json")
 
 
+class MappedColumn(_Strict):
+    column: str = Field(min_length=1, description="the source column's header name")
+    sign: Literal[1, -1] = Field(1, description="1, or -1 to negate the source angle")
+    offset_deg: float = Field(
+        0.0, allow_inf_nan=False, description="added after the sign, deg (SPEC = sign*src+off)"
+    )
+
+
 class ImportConfig(_Strict):
     trunk_joint: str = Field(
         "Spine3",
@@ -123,6 +131,27 @@ class ImportConfig(_Strict):
         "trunk_joint in the rest pose, else its Left/Right labels look swapped and the file "
         "is refused; false = a skeleton mirrored on purpose (docs/importing.md)",
     )
+    column_map: dict[str, str | MappedColumn] | None = Field(
+        None,
+        description="declares every recording another lab's joint-angle CSV: SPEC §2 column "
+        "-> source column name, or {column, sign, offset_deg}; null = BVH, Axis Neuron or "
+        "plain CSV by content (docs/importing.md)",
+    )
+    angle_unit: Literal["deg", "rad"] = Field(
+        "deg", description="unit of a mapped CSV's angles (column_map only)"
+    )
+    source_fs_hz: float | None = Field(
+        None,
+        gt=0,
+        description="frame rate of a mapped CSV without a time column, Hz; null = "
+        "time_column gives the times (column_map only)",
+    )
+    time_column: str | None = Field(
+        None,
+        min_length=1,
+        description="a mapped CSV's column of times in seconds; null = none, source_fs_hz "
+        "gives the rate (column_map only)",
+    )
 
 
 class DataConfig(_Strict):
@@ -143,7 +172,7 @@ class DataConfig(_Strict):
     )
     importer: ImportConfig = Field(
         default_factory=ImportConfig,
-        description="reading BVH and Axis Neuron CSV exports (source=folder)",
+        description="reading BVH, Axis Neuron and mapped CSV exports (source=folder)",
     )
 
 
