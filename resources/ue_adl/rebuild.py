@@ -6,8 +6,9 @@ PATH is a work tree of github.com/MiaH-kin/UE_ADLdatabase at commit ``SOURCE_COM
 clone, or ``git archive`` of it unpacked). ``--out`` defaults to this file's folder. Writes
 ``angles.parquet``, ``markers.parquet``, ``static.parquet`` and ``subjects.csv`` (README.md
 beside this file describes them). Deterministic: the same source and the locked pyarrow
-give byte-identical files. Needs only the standard library, numpy and pyarrow (the subject
-sheet is read from the xlsx's XML directly; openpyxl is not a project dependency).
+give byte-identical files. Needs the installed package (its Vicon reader), numpy and pyarrow
+(the subject sheet is read from the xlsx's XML directly; openpyxl is not a project
+dependency).
 """
 
 import argparse
@@ -21,6 +22,9 @@ from xml.etree import ElementTree
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from synergy_elbow.io.plain import RecordingError
+from synergy_elbow.io.vicon import parse_number, parse_trajectories
 
 SOURCE_REPO = "https://github.com/MiaH-kin/UE_ADLdatabase"
 SOURCE_COMMIT = "d196e59b49d60e57e6ae2199bc6a266a804aac10"
@@ -104,11 +108,6 @@ def read_text(path: Path) -> str:
     return path.read_bytes().decode("utf-8-sig")
 
 
-def parse_number(text: str) -> float:
-    """One CSV cell as a number; an empty cell (a Vicon gap) is NaN."""
-    return float(text) if text.strip() else float("nan")
-
-
 def read_angles(path: Path) -> np.ndarray:
     """An ``*angles.csv`` file: header ``ANGLE_COLUMNS``, one row per 100 Hz frame."""
     lines = read_text(path).splitlines()
@@ -125,27 +124,19 @@ def read_angles(path: Path) -> np.ndarray:
 def read_trajectories(path: Path, subject: str) -> tuple[list[str], np.ndarray]:
     """A Vicon Nexus trajectory export: marker names and (frames, 2 + 3 * markers) values.
 
-    Rows: ``Trajectories``, the rate, ``,,<subject>:<marker>,,,...``, ``Frame,Sub Frame,X,Y,Z``,
-    the units (mm), then one row per frame (empty cells where a marker is not seen).
+    Parsed by the package's reader (``synergy_elbow.io.vicon.parse_trajectories``, which
+    documents the layout); here the rate must be 100 and every label ``<subject>:<marker>``.
     """
-    lines = read_text(path).splitlines()
-    if len(lines) < 6 or lines[0].split(",")[0] != "Trajectories":
-        raise SourceError(f"{path}, line 1: not a Vicon Nexus 'Trajectories' export")
-    if lines[1].split(",")[0] != str(RATE_HZ):
-        raise SourceError(f"{path}, line 2: rate {lines[1].split(',')[0]!r}, expected 100")
-    cells = lines[2].split(",")
-    names = [c.removeprefix(f"{subject}:") for c in cells[2::3] if c]
-    if any(":" in n for n in names) or not names:
+    try:
+        parsed = parse_trajectories(path, read_text(path))
+    except RecordingError as err:
+        raise SourceError(str(err)) from None
+    if parsed.rate != str(RATE_HZ):
+        raise SourceError(f"{path}, line 2: rate {parsed.rate!r}, expected 100")
+    names = [label.removeprefix(f"{subject}:") for label in parsed.labels]
+    if any(":" in n for n in names):
         raise SourceError(f"{path}, line 3: marker names not all '{subject}:<marker>'")
-    width = 2 + 3 * len(names)
-    rows = [line.split(",")[:width] for line in lines[5:] if line.strip(",")]
-    values = np.array([[parse_number(v) for v in r] for r in rows], dtype=np.float64)
-    if values.shape[1:] != (width,):
-        raise SourceError(f"{path}: rows of {values.shape[1:]} values, expected {width}")
-    frames = values[:, 0]
-    if not np.array_equal(frames, np.arange(frames[0], frames[0] + len(frames))):
-        raise SourceError(f"{path}: frame numbers are not consecutive")
-    return names, values
+    return names, parsed.values
 
 
 def fixed_point(values: np.ndarray, step: float) -> pa.Array:
@@ -362,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         written = rebuild(args.source, args.out)
-    except (SourceError, OSError) as err:
+    except (SourceError, RecordingError, OSError) as err:
         print(f"rebuild.py: {err}", file=sys.stderr)
         return 1
     for path in written:

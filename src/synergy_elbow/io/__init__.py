@@ -4,7 +4,8 @@
 into the canonical recording: ``time_s`` at the pipeline rate and the SPEC §2 angle columns
 (degrees) the file can provide. ``docs/importing.md`` documents the formats, the frame
 mapping and the resampling. Every bad file raises :class:`RecordingError` (a ``ValueError``)
-naming the file and, where there is one, the line.
+naming the file and, where there is one, the line. :func:`read_vicon_markers` reads a Vicon
+Nexus trajectory export (marker positions in metres, not a joint-angle recording).
 """
 
 import os
@@ -44,6 +45,7 @@ from synergy_elbow.io.plain import (
 from synergy_elbow.io.resample import METHODS, output_times, resample_angles, resample_rotations
 from synergy_elbow.io.sidecar import read_meta
 from synergy_elbow.io.skeleton import JointNames
+from synergy_elbow.io.vicon import read_vicon_markers
 
 __all__ = [
     "EVENT_COLUMNS",
@@ -53,6 +55,7 @@ __all__ = [
     "read_events",
     "read_meta",
     "read_plain_csv",
+    "read_vicon_markers",
     "recording_format",
     "sidecar_paths",
     "write_recording",
