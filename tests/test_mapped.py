@@ -18,20 +18,6 @@ from synergy_elbow.io.folder import load_options
 from synergy_elbow.io.resample import resample_angles
 from synergy_elbow.io.ue_adl import load_angles
 
-# The source's header order (resources/ue_adl/rebuild.py ANGLE_COLUMNS).
-UE_ADL_HEADER = (
-    "Finger Velocity",
-    "Scap_X",
-    "Scap_Y",
-    "Scap_Z",
-    "Shoulder horiz abd-adduction",
-    "Shoulder flexion-extension",
-    "Shoulder internal-external rotation",
-    "elbow flexion-extension",
-    "forearm pronation-supination",
-    "wrist flexion-extension",
-    "wrist radial-ulnar deviation",
-)
 FLEXION, PRONATION = "elbow flexion-extension", "forearm pronation-supination"
 # An UNVALIDATED example map: it shows the mechanism, not the database's conventions.
 EXAMPLE_MAP = {"el_y": FLEXION, "el_x": {"column": PRONATION, "sign": 1, "offset_deg": 0}}
@@ -39,7 +25,8 @@ EXAMPLE_MAP = {"el_y": FLEXION, "el_x": {"column": PRONATION, "sign": 1, "offset
 
 @pytest.fixture(scope="module")
 def trial() -> pd.DataFrame:
-    return load_angles()[("ADL001", "F", 1)].loc[:, list(UE_ADL_HEADER)]
+    trial = load_angles()[("ADL001", "F", 1)]  # the source's columns in its header order
+    return trial.drop(columns=["time_s", "frame"])
 
 
 def write_source(path: Path, table: pd.DataFrame) -> Path:
