@@ -12,20 +12,21 @@ import pytest
 from synergy_elbow.io import RecordingError
 from synergy_elbow.io.ue_adl import (
     DEFAULT_FOLDER,
+    MARKER_FILES,
     SOURCE_COMMIT,
     load_angles,
     load_markers,
     load_subjects,
 )
 
-SHIPPED = ("angles.parquet", "markers.parquet", "static.parquet", "subjects.csv")
+SHIPPED = ("angles.parquet", *MARKER_FILES, "static.parquet", "subjects.csv")
 SUBJECTS = {f"ADL{n:03d}" for n in range(1, 17)}
 KEYS = {(s, t, k) for s in SUBJECTS for t in "ACDF" for k in range(1, 6)}
 
 
 def test_shipped_files_fit_the_budget_with_licence_and_citation():
     sizes = [(DEFAULT_FOLDER / name).stat().st_size for name in SHIPPED]
-    assert sum(sizes) <= 10_000_000
+    assert sum(sizes) <= 10_000_000 and max(sizes) <= 5_000_000  # a tracked file: 5 MB
     assert "Copyright (c) 2021 MiaH-kin" in (DEFAULT_FOLDER / "LICENSE").read_text()
     assert SOURCE_COMMIT in (DEFAULT_FOLDER / "README.md").read_text()
 
@@ -78,8 +79,17 @@ def test_a_column_without_step_is_named(tmp_path):
 
 def test_another_source_commit_is_refused(tmp_path):
     table = pa.table({"subject": ["ADL001"], "task": ["F"], "trial": [1], "Frame": [1]})
-    pq.write_table(table, tmp_path / "markers.parquet")
-    with pytest.raises(RecordingError, match=r"markers\.parquet: source_commit ''"):
+    pq.write_table(table, tmp_path / "markers_reaching.parquet")
+    with pytest.raises(RecordingError, match=r"markers_reaching\.parquet: source_commit ''"):
+        load_markers(tmp_path)
+
+
+def test_a_trial_in_the_wrong_marker_file_is_named(tmp_path):
+    meta = {b"source_commit": SOURCE_COMMIT.encode()}
+    for name, task in (("markers_reaching.parquet", "C"), ("markers_daily.parquet", "D")):
+        table = pa.table({"subject": ["ADL001"], "task": [task], "trial": [1], "Frame": [1]})
+        pq.write_table(table.replace_schema_metadata(meta), tmp_path / name)
+    with pytest.raises(RecordingError, match=r"markers_reaching\.parquet: tasks \['C'\]"):
         load_markers(tmp_path)
 
 

@@ -4,7 +4,7 @@
 
 PATH is a work tree of github.com/MiaH-kin/UE_ADLdatabase at commit ``SOURCE_COMMIT`` (a
 clone, or ``git archive`` of it unpacked). ``--out`` defaults to this file's folder. Writes
-``angles.parquet``, ``markers.parquet``, ``static.parquet`` and ``subjects.csv`` (README.md
+``angles.parquet``, the ``MARKER_FILES``, ``static.parquet`` and ``subjects.csv`` (README.md
 beside this file describes them). Deterministic: the same source and the locked pyarrow
 give byte-identical files. Needs the installed package (its Vicon reader), numpy and pyarrow
 (the subject sheet is read from the xlsx's XML directly; openpyxl is not a project
@@ -24,6 +24,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from synergy_elbow.io.plain import RecordingError
+from synergy_elbow.io.ue_adl import MARKER_FILES
 from synergy_elbow.io.vicon import parse_number, parse_trajectories
 
 SOURCE_REPO = "https://github.com/MiaH-kin/UE_ADLdatabase"
@@ -205,11 +206,11 @@ def markers_schema(markers: tuple[str, ...], keys: list[pa.Field]) -> pa.Schema:
     return pa.schema([*keys, field("Frame", pa.int32(), "frame"), *xyz])
 
 
-def markers_table(source: Path) -> pa.Table:
-    """The right-arm trials' marker trajectories, every exported frame."""
+def markers_table(source: Path, tasks: tuple[str, ...]) -> pa.Table:
+    """The right-arm trials' marker trajectories of ``tasks``, every exported frame."""
     parts = []
     for subject in SUBJECTS:
-        for task in TASKS:
+        for task in tasks:
             for trial in TRIALS:
                 path = source / f"{trial_stem(subject, task, trial)}.csv"
                 names, values = read_trajectories(path, subject)
@@ -339,10 +340,12 @@ def rebuild(source: Path, out: Path) -> list[Path]:
         raise SourceError(f"{source / 'ADLinfo.xlsx'}: missing (not a UE_ADLdatabase checkout?)")
     out.mkdir(parents=True, exist_ok=True)
     write_parquet(angles_table(source), out / "angles.parquet", "right-arm angles", digest)
-    write_parquet(markers_table(source), out / "markers.parquet", "right-arm trials", digest)
+    for name, tasks in MARKER_FILES.items():
+        what = f"right-arm trials, tasks {', '.join(tasks)}"
+        write_parquet(markers_table(source, tasks), out / name, what, digest)
     write_parquet(static_table(source), out / "static.parquet", "static trials", digest)
     (out / "subjects.csv").write_text(subjects_csv(source), encoding="utf-8", newline="\n")
-    names = ("angles.parquet", "markers.parquet", "static.parquet", "subjects.csv")
+    names = ("angles.parquet", *MARKER_FILES, "static.parquet", "subjects.csv")
     return [out / n for n in names]
 
 

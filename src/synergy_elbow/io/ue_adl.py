@@ -19,6 +19,9 @@ RATE_HZ = 100.0
 SOURCE_COMMIT = "d196e59b49d60e57e6ae2199bc6a266a804aac10"
 DEFAULT_FOLDER = Path(__file__).resolve().parents[3] / "resources" / "ue_adl"
 TRIAL_KEYS = ("subject", "task", "trial")
+MARKER_FILES = {"markers_reaching.parquet": ("A", "F"), "markers_daily.parquet": ("C", "D")}
+"""The right-arm trials' markers in two files by task (each under the 5 MB a tracked file
+may hold): reaching across and forward, and combing and drinking."""
 TrialKey = tuple[str, str, int]
 
 
@@ -73,9 +76,16 @@ def load_angles(folder: Path = DEFAULT_FOLDER) -> dict[TrialKey, pd.DataFrame]:
 
 
 def load_markers(folder: Path = DEFAULT_FOLDER) -> dict[TrialKey, pd.DataFrame]:
-    """``markers.parquet`` per trial: ``time_s`` (Vicon frame 1 at 0 s), ``Frame``, mm."""
-    path = Path(folder) / "markers.parquet"
-    return split_trials(read_fixed_point(path, TRIAL_KEYS, "Frame"), "Frame", 1, path)
+    """The ``MARKER_FILES`` per trial: ``time_s`` (Vicon frame 1 at 0 s), ``Frame``, mm."""
+    trials: dict[TrialKey, pd.DataFrame] = {}
+    for name, tasks in MARKER_FILES.items():
+        path = Path(folder) / name
+        part = split_trials(read_fixed_point(path, TRIAL_KEYS, "Frame"), "Frame", 1, path)
+        wrong = sorted({task for _, task, _ in part} - set(tasks))
+        if wrong:
+            raise RecordingError(f"{path}: tasks {wrong}, expected only {list(tasks)}")
+        trials |= part
+    return trials
 
 
 def load_subjects(folder: Path = DEFAULT_FOLDER) -> pd.DataFrame:
