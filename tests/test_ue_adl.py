@@ -16,6 +16,7 @@ from synergy_elbow.io.ue_adl import (
     SOURCE_COMMIT,
     load_angles,
     load_markers,
+    load_static,
     load_subjects,
 )
 
@@ -55,6 +56,22 @@ def test_markers_hold_every_right_arm_trial_in_mm():
     # ADL010AR2.csv's export starts at Vicon frame 2: time_s keeps the capture's clock
     late = trials[("ADL010", "A", 2)]
     assert late["Frame"].iloc[0] == 2 and late["time_s"].iloc[0] == pytest.approx(0.01)
+
+
+def test_static_trials_hold_the_landmarks_of_every_subject():
+    trials = load_static()
+    assert set(trials) == SUBJECTS
+    assert sum(len(t) for t in trials.values()) == 2_538
+    one = trials["ADL001"]
+    assert one["Frame"].iloc[0] == 41 and one["time_s"].iloc[0] == pytest.approx(0.40)
+    np.testing.assert_allclose(np.diff(one["time_s"]), 0.01)
+    landmarks = [f"R{m}_{a}" for m in ("GTH", "LEP", "MEP", "SPR", "SPU") for a in "XYZ"]
+    assert not any(t[landmarks].isna().any().any() for t in trials.values())
+
+
+def test_a_missing_static_file_is_named(tmp_path):
+    with pytest.raises(RecordingError, match=r"static\.parquet: missing"):
+        load_static(tmp_path)
 
 
 def test_subjects_are_the_16_recorded():

@@ -88,6 +88,26 @@ def load_markers(folder: Path = DEFAULT_FOLDER) -> dict[TrialKey, pd.DataFrame]:
     return trials
 
 
+def load_static(folder: Path = DEFAULT_FOLDER) -> dict[str, pd.DataFrame]:
+    """``static.parquet`` per subject: ``time_s`` (Vicon frame 1 at 0 s), ``Frame``, mm.
+
+    Each subject's calibration trial with every marker of its export, the anatomical
+    landmarks (``RGTH``, ``RLEP``, ``RMEP``, ``RSPR``, ``RSPU`` and the left side's) among
+    them; a gap is NaN. The exports start at Vicon frame 1-292.
+    """
+    path = Path(folder) / "static.parquet"
+    df = read_fixed_point(path, ("subject",), "Frame")
+    trials: dict[str, pd.DataFrame] = {}
+    for subject, part in df.groupby("subject", sort=True):
+        frames = part["Frame"].to_numpy()
+        if not np.array_equal(frames, np.arange(frames[0], frames[0] + len(frames))):
+            raise RecordingError(f"{path}: subject {subject}: frame numbers are not consecutive")
+        part = part.drop(columns=["subject"]).reset_index(drop=True)
+        part.insert(0, "time_s", (frames - 1) / RATE_HZ)
+        trials[str(subject)] = part
+    return trials
+
+
 def load_subjects(folder: Path = DEFAULT_FOLDER) -> pd.DataFrame:
     """``subjects.csv``: one row per subject, the source sheet's columns."""
     path = Path(folder) / "subjects.csv"
