@@ -464,8 +464,10 @@ study3:
     hand_m: 0.186
   # a target counts as touched within this fingertip distance, m
   touch_radius_m: 0.05
-  # generic models exported to TorchScript (<g|gavg>_<input set>)
-  export: ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"]
+  # train the goal G-Models goal_<input set> (the target's position relative to the shoulder as an input too; needs targets in every sidecar)
+  goal_models: true
+  # generic models exported to TorchScript (<g|gavg|goal>_<input set>)
+  export: ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "goal_3dof", "goal_6dof"]
   # subject of the trace and fingertip figures; null = the first
   trace_subject: null
   # the closed-loop virtual amputee (docs/closed_loop.md)
@@ -516,6 +518,8 @@ study3:
     swing_deg: 0.5
     # rest frames streamed before the target appears, s
     warmup_s: 0.5
+    # the goal as a vision system gives it: each goal export also runs as <export>@<name> with these errors (docs/closed_loop.md)
+    goal_errors: {"noise2cm": {"sd_cm": 2.0, "wrong_share": 0.0}, "noise5cm": {"sd_cm": 5.0, "wrong_share": 0.0}, "wrong10": {"sd_cm": 0.0, "wrong_share": 0.1}}
     # P3 subjects simulated as users; null = every P3 subject
     subjects: null
     # subject of the animation and path figure; null = the first
@@ -530,6 +534,8 @@ study3:
     train_filter: "causal"
     # an input angle beyond ±this is a bad frame (out_of_range), deg; finite
     input_bound_deg: 360.0
+    # a goal coordinate (a goal model's target relative to the shoulder) beyond ±this is a bad frame (out_of_range), cm; finite
+    goal_bound_cm: 200.0
     # range of motion the answers are clamped to, deg (AAOS: pronation/supination 80, flexion 0-150)
     rom_deg: {"el_x": [-80.0, 80.0], "el_y": [0.0, 150.0]}
     # a seq more than this ahead is a stray (seq_jump), frames (1 s)

@@ -76,10 +76,14 @@ def s3_meta(subject):
     return f"{RAW}/{S3['protocol']}/{subject}/{S3_TRAIN_SESSION}.json"
 
 
+def s3_export_subject():
+    """Whom the exported models are checked on: the first amputee, else a subject."""
+    return (S3_AMPUTEES or S3_SUBJECTS or ["none"])[0]
+
+
 def s3_export_movements():
-    """Movements the exported models are checked on: the first amputee's, else a subject's."""
-    who = (S3_AMPUTEES or S3_SUBJECTS or ["none"])[0]
-    return s3_movements(who, [S3_TRAIN_SESSION])[0]
+    """Movements the exported models are checked on (``s3_export_subject``'s)."""
+    return s3_movements(s3_export_subject(), [S3_TRAIN_SESSION])[0]
 
 
 def s3_recording(subject, session):

@@ -22,7 +22,8 @@ S3_AMPUTEES = (
     [s for s in subjects(S3["protocol"]) if s not in S3_SUBJECTS] if S3_ON else []
 )
 S3_INPUTS = list(S3["inputs"])
-S3_GENERIC = list(names3.GENERIC_KINDS)
+S3_GENERIC = names3.generic_kinds(S3["goal_models"])
+S3_KINDS = "|".join(S3_GENERIC)
 S3_TRAIN_SESSION = config["preprocess"]["train_session"][S3["protocol"]]
 S3_SESSIONS = [S3_TRAIN_SESSION] + ([S3["test_session"]] if S3["test_session"] else [])
 S3_GENERIC_MODELS = [
@@ -80,6 +81,7 @@ rule train_pmodels_study3:
 rule generic_data_study3:
     input:
         movements=[f for s in S3_SUBJECTS for f in s3_movements(s, [S3_TRAIN_SESSION])],
+        meta=[s3_meta(s) for s in S3_SUBJECTS],
         code=script_code("generic_data_study3.py"),
     output:
         weights="results/study3/generic/weights.parquet",
@@ -107,7 +109,7 @@ rule generic_data_study3:
 
 rule train_generic_study3:
     input:
-        data="results/study3/generic/{kind}_data.parquet",
+        data=lambda w: f"results/study3/generic/{names3.DATA_KIND[w.kind]}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
         code=script_code("train_generic_study3.py"),
@@ -120,7 +122,7 @@ rule train_generic_study3:
     benchmark:
         "results/benchmarks/study3/train_generic_study3/{kind}.tsv"
     wildcard_constraints:
-        kind="g|gavg",
+        kind=S3_KINDS,
     # long jobs: started as soon as they can be, so that none is left for the end
     priority: 20
     conda:
@@ -240,6 +242,7 @@ rule live_generic_data_study3:
             f"results/study3/live/movements/{s}/{S3_TRAIN_SESSION}.movements.parquet"
             for s in S3_SUBJECTS
         ],
+        meta=[s3_meta(s) for s in S3_SUBJECTS],
         code=script_code("live_generic_data_study3.py"),
     output:
         g_data="results/study3/live/generic/g_data.parquet",
@@ -260,8 +263,8 @@ rule live_generic_data_study3:
 
 rule train_live_generic_study3:
     input:
-        data="results/study3/live/generic/{kind}_data.parquet",
-        targets="results/study3/generic/{kind}_data.parquet",
+        data=lambda w: f"results/study3/live/generic/{names3.DATA_KIND[w.kind]}_data.parquet",
+        targets=lambda w: f"results/study3/generic/{names3.DATA_KIND[w.kind]}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
         code=script_code("train_live_generic_study3.py"),
@@ -276,7 +279,7 @@ rule train_live_generic_study3:
     benchmark:
         "results/benchmarks/study3/train_live_generic_study3/{kind}.tsv"
     wildcard_constraints:
-        kind="g|gavg",
+        kind=S3_KINDS,
     # long jobs: started as soon as they can be, so that none is left for the end
     priority: 20
     conda:
@@ -295,11 +298,11 @@ rule train_live_generic_study3:
 rule train_member_study3:
     input:
         data=lambda w: (
-            f"results/study3/live/generic/{w.kind}_data.parquet"
+            f"results/study3/live/generic/{names3.DATA_KIND[w.kind]}_data.parquet"
             if w.filter == "causal"
-            else f"results/study3/generic/{w.kind}_data.parquet"
+            else f"results/study3/generic/{names3.DATA_KIND[w.kind]}_data.parquet"
         ),
-        targets="results/study3/generic/{kind}_data.parquet",
+        targets=lambda w: f"results/study3/generic/{names3.DATA_KIND[w.kind]}_data.parquet",
         weights="results/study3/generic/weights.parquet",
         scaling="results/study3/generic/scaling.parquet",
         code=script_code("train_member_study3.py"),
@@ -334,6 +337,7 @@ rule export_study3:
     input:
         unpack(lambda w: s3_export_sources()),
         movements=s3_export_movements(),
+        meta=s3_meta(s3_export_subject()),
         code=script_code("export_study3.py"),
     output:
         models=[f"results/study3/export/{n}.ts" for n in S3_EXPORTS],

@@ -401,3 +401,80 @@ def test_the_goal_is_judged_on_the_best_strategy_other_than_intact_and_oracle():
     }
     better = goal_check(table[table["condition"] != "compensation"])
     assert better["condition"] == "g_6dof" and all(better["met"].values())
+
+
+def _goal_export(tmp_path):
+    from synergy_elbow.goal import GOAL_COLUMNS
+
+    columns = ["sh_x", "sh_y", "sh_z", *GOAL_COLUMNS]
+    spec = ModelSpec(kind="cnn_lstm", n_inputs=6, n_outputs=2, conv_channels=4, lstm_hidden=8)
+    scaling = pd.DataFrame(
+        {
+            "column": [*columns, "el_x", "el_y"],
+            "center_deg": [0.0, 40.0, 20.0, 20.0, 0.0, 0.0, 40.0, 90.0],
+            "half_range_deg": [30.0, 60.0, 40.0, 40.0, 40.0, 40.0, 40.0, 60.0],
+        }
+    )
+    extra = realtime_extra(columns, scaling, outputs=["el_x", "el_y"])
+    save_model(tmp_path / "goal.pt", build_model(spec, seed=0), spec, extra)
+    export_torchscript(tmp_path / "goal.pt", tmp_path / "goal.ts")
+    return load_realtime(tmp_path / "goal.ts")
+
+
+def test_a_goal_model_is_streamed_the_target_from_the_moving_shoulder(user, tmp_path):
+    """The goal columns carry the target relative to the shoulder in the thorax frame (cm),
+    follow the trunk, and get no sensor noise; a vision error moves the located point."""
+    from synergy_elbow.closed_loop.sim import LivePredictor
+    from synergy_elbow.closed_loop.user import UPRIGHT
+    from synergy_elbow.goal import VisionGoal
+    from synergy_elbow.realtime.live import LiveConfig
+
+    module, meta = _goal_export(tmp_path)
+    predictor = LivePredictor(module, meta, LiveConfig(filter=False), noise_deg=2.0)
+    predictor.aim(user, 4, np.random.default_rng(0))
+    predictor.reset(np.random.default_rng(1))
+    shoulder, _ = user.rest()
+    head = user.head(None)
+    lean = np.array([15.0, -5.0, 8.0])
+    predictor(shoulder, head, None, lean)
+    sent = predictor.handler.predictor.window_values()[-1]
+    target = user.targets[4]
+    expected = user.goal_cm(target, lean)
+    np.testing.assert_allclose(sent[3:], expected, atol=1e-9)  # exact: no sensor noise
+    assert not np.allclose(expected, user.goal_cm(target, UPRIGHT))  # the trunk moved it
+    assert not np.allclose(sent[:3], shoulder)  # the angles do get the IMU's noise
+    # a point of the thorax stays the same goal however the trunk turns
+    p = np.array([0.3, 0.1, 0.2])
+    np.testing.assert_allclose(user.goal_cm(user.to_world(p, lean), lean), user.goal_cm(p, UPRIGHT))
+    off = LivePredictor(module, meta, LiveConfig(), 0.0, VisionGoal(sd_cm=5.0))
+    off.aim(user, 4, np.random.default_rng(0))
+    error = np.linalg.norm(user.goal_cm(off.point, UPRIGHT) - user.goal_cm(target, UPRIGHT))
+    assert 0 < error < 30
+
+
+def test_goal_exports_run_clean_and_under_every_goal_error(user, tmp_path):
+    from synergy_elbow.closed_loop.run import conditions
+    from synergy_elbow.config import GoalErrorConfig
+
+    errors = {"noise5cm": GoalErrorConfig(sd_cm=5.0), "wrong10": GoalErrorConfig(wrong_share=0.1)}
+    exports = {"goalish": _goal_export(tmp_path)}
+    named = conditions(exports, errors)
+    assert list(named) == ["goalish", "goalish@noise5cm", "goalish@wrong10"]
+    assert named["goalish@wrong10"][1].wrong_share == 0.1
+    out = run_subject(
+        user,
+        "S01",
+        exports,
+        live_cfg=None,
+        control=CONTROL,
+        task=TaskConfig(time_limit_s=0.5, return_limit_s=0.3),
+        tau_s=0.1,
+        repetitions=1,
+        seed=SEED,
+        goal_errors=errors,
+    )
+    validate(out["episodes"], "closed_loop_episodes")
+    ran = set(out["episodes"]["condition"])
+    assert {"goalish", "goalish@noise5cm", "goalish@wrong10"} <= ran
+    planned = out["episodes"].pivot(index="target", columns="condition", values="planned_time_s")
+    assert planned.nunique(axis=1).eq(1).all()  # the goal's stream leaves the others alone

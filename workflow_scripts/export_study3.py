@@ -5,11 +5,16 @@ from synergy_elbow.jobserver import hand_over
 if __name__ == "__main__":  # run by Snakemake: in the warm job server, if one is up
     hand_over(snakemake)  # noqa: F821
 
+import json
+from pathlib import Path
+
 import pandas as pd
 
+from synergy_elbow.goal import goal_positions, with_goal
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.evaluate import export_checked
 from synergy_elbow.studies.study3.live import live_meta, live_rules
+from synergy_elbow.studies.study3.names import GOAL_KIND, kind_of
 from synergy_elbow.studies.study3.slices import ExportStudy3Slice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -28,6 +33,10 @@ def main(smk) -> None:
     configure_logging(smk.log[0])
     cfg = ExportStudy3Slice.model_validate(smk.params.cfg)
     movements = read_table(smk.input.movements, "movements")
+    if any(kind_of(n) == GOAL_KIND for n in cfg.exports):  # checked with the goal too
+        meta = json.loads(Path(smk.input.meta).read_text())
+        goals = goal_positions(meta, source=smk.input.meta)
+        movements = with_goal(movements, goals, source=smk.input.meta)
     live = live_meta(live_rules(cfg))
     rows = [
         export_checked(_sources(smk, cfg, name), out, movements, name=name, live=live)

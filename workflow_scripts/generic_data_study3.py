@@ -7,7 +7,13 @@ if __name__ == "__main__":  # run by Snakemake: in the warm job server, if one i
 
 from synergy_elbow.figures import plot_synergy_matrix
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.studies.study3.data import generic_data, space_tables, split
+from synergy_elbow.studies.study3.data import (
+    generic_data,
+    goal_data,
+    goal_scaling,
+    space_tables,
+    split,
+)
 from synergy_elbow.studies.study3.names import GENERIC
 from synergy_elbow.studies.study3.slices import GenericDataStudy3Slice
 from synergy_elbow.tables import read_table, write_table
@@ -22,6 +28,9 @@ def main(smk) -> None:
         trains[subject] = split(read_table(path, "movements"), cfg=cfg)[0]
     space, g_data, avg_data = generic_data(trains, cfg=cfg)
     weights, scaling = space_tables(space, protocol=cfg.protocol, subject=GENERIC)
+    if cfg.goal_models:  # the goal models' inputs: the goal, scaled as the angles are
+        g_data = goal_data(g_data, dict(zip(cfg.subjects, smk.input.meta, strict=True)))
+        scaling = goal_scaling(g_data, scaling)
     out, inputs = smk.output, smk.input.movements
     write_table(weights, out.weights, "synergy_weights", config=cfg, inputs=inputs)
     write_table(scaling, out.scaling, "scaling", config=cfg, inputs=inputs)

@@ -6,7 +6,7 @@ if __name__ == "__main__":  # run by Snakemake: in the warm job server, if one i
     hand_over(snakemake)  # noqa: F821
 
 from synergy_elbow.logs import configure_logging
-from synergy_elbow.studies.study3.data import generic_data, split
+from synergy_elbow.studies.study3.data import generic_data, goal_data, split
 from synergy_elbow.studies.study3.slices import GenericDataStudy3Slice
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -19,6 +19,8 @@ def main(smk) -> None:
     for subject, path in zip(cfg.subjects, smk.input.movements, strict=True):
         trains[subject] = split(read_table(path, "movements"), cfg=cfg)[0]
     _, g_data, avg_data = generic_data(trains, cfg=cfg)  # the space is the zero-phase one
+    if cfg.goal_models:  # the goal as the zero-phase data carry it (it is not filtered)
+        g_data = goal_data(g_data, dict(zip(cfg.subjects, smk.input.meta, strict=True)))
     out, inputs = smk.output, smk.input.movements
     write_table(g_data, out.g_data, "movements", config=cfg, inputs=inputs)
     write_table(avg_data, out.gavg_data, "movements", config=cfg, inputs=inputs)

@@ -13,6 +13,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    StringConstraints,
     ValidationError,
     create_model,
     model_validator,
@@ -22,6 +23,8 @@ from synergy_elbow.cohort.params import PROTOCOL_TARGETS, CohortConfig
 
 Protocol = Literal["P1", "P2", "P3"]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+GoalErrorName = Annotated[str, StringConstraints(pattern=r"^[a-z0-9]+$")]
+"""A goal-error variant's name, the part after ``@`` in a condition (``noise5cm``)."""
 MAX_SEED = 2**32 - 1
 """The largest seed every consumer takes: SB3 seeds numpy's legacy generator with it."""
 AngleName = Literal["sh_x", "sh_y", "sh_z", "el_x", "el_y", "hd_x", "hd_y", "hd_z"]
@@ -557,6 +560,13 @@ class LiveConfig(_Strict):
         allow_inf_nan=False,
         description="an input angle beyond ±this is a bad frame (out_of_range), deg; finite",
     )
+    goal_bound_cm: float = Field(
+        200.0,
+        gt=0,
+        allow_inf_nan=False,
+        description="a goal coordinate (a goal model's target relative to the shoulder) "
+        "beyond ±this is a bad frame (out_of_range), cm; finite",
+    )
     rom_deg: dict[Literal["el_x", "el_y"], tuple[FiniteFloat, FiniteFloat]] = Field(
         {"el_x": (-80.0, 80.0), "el_y": (0.0, 150.0)},
         description="range of motion the answers are clamped to, deg (AAOS: pronation/"
@@ -585,6 +595,18 @@ class LiveConfig(_Strict):
             if not lo < hi:
                 raise ValueError(f"rom_deg.{name}: expected lo < hi, got {lo}, {hi}")
         return self
+
+
+class GoalErrorConfig(_Strict):
+    sd_cm: float = Field(
+        0.0,
+        ge=0,
+        allow_inf_nan=False,
+        description="position error: an offset of this SD per axis, drawn once per reach, cm",
+    )
+    wrong_share: float = Field(
+        0.0, ge=0, le=1, description="share of the reaches given the nearest other target"
+    )
 
 
 class ClosedLoopConfig(_Strict):
@@ -667,6 +689,15 @@ class ClosedLoopConfig(_Strict):
     warmup_s: float = Field(
         0.5, ge=0, description="rest frames streamed before the target appears, s"
     )
+    goal_errors: dict[GoalErrorName, GoalErrorConfig] = Field(
+        {
+            "noise2cm": GoalErrorConfig(sd_cm=2.0),
+            "noise5cm": GoalErrorConfig(sd_cm=5.0),
+            "wrong10": GoalErrorConfig(wrong_share=0.1),
+        },
+        description="the goal as a vision system gives it: each goal export also runs as "
+        "<export>@<name> with these errors (docs/closed_loop.md)",
+    )
     subjects: list[str] | None = Field(
         None, description="P3 subjects simulated as users; null = every P3 subject"
     )
@@ -743,9 +774,14 @@ class Study3Config(_Strict):
     touch_radius_m: float = Field(
         0.05, gt=0, description="a target counts as touched within this fingertip distance, m"
     )
+    goal_models: bool = Field(
+        True,
+        description="train the goal G-Models goal_<input set> (the target's position "
+        "relative to the shoulder as an input too; needs targets in every sidecar)",
+    )
     export: list[str] = Field(
-        ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"],
-        description="generic models exported to TorchScript (<g|gavg>_<input set>)",
+        ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "goal_3dof", "goal_6dof"],
+        description="generic models exported to TorchScript (<g|gavg|goal>_<input set>)",
     )
     trace_subject: str | None = Field(
         None, description="subject of the trace and fingertip figures; null = the first"
@@ -768,8 +804,12 @@ class Study3Config(_Strict):
             raise ValueError("components exceeds the number of synergy_dofs")
         for name in self.export:
             kind, _, inputs = name.partition("_")
-            if kind not in ("g", "gavg") or inputs not in self.inputs:
-                raise ValueError(f"export: {name!r} is not <g|gavg>_<one of {list(self.inputs)}>")
+            kinds = ("g", "gavg", "goal") if self.goal_models else ("g", "gavg")
+            if kind not in kinds or inputs not in self.inputs:
+                raise ValueError(
+                    f"export: {name!r} is not <{'|'.join(kinds)}>_<one of {list(self.inputs)}>"
+                    + ("" if self.goal_models else " (goal_models is false)")
+                )
         ensemble = self.live.ensemble.model
         if ensemble not in self.export:
             raise ValueError(

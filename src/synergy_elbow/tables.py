@@ -20,6 +20,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from synergy_elbow.angles import ANGLE_COLUMNS
+from synergy_elbow.goal import GOAL_COLUMNS
 
 METADATA_KEY = b"synergy_elbow"
 
@@ -48,6 +49,7 @@ class Schema:
     description: str = ""
     extra_ok: bool = False
     angle_sd: bool = False  # also allow <angle>_sd float columns
+    goal: bool = False  # also allow the goal's float columns (synergy_elbow.goal)
 
 
 _KEYS = {"protocol": "str", "subject": "str"}
@@ -72,7 +74,9 @@ SCHEMAS: dict[str, Schema] = {
                 "onset_s": "float",
             },
             angles=True,
-            description="filtered single movements, one row per sample",
+            goal=True,
+            description="filtered single movements, one row per sample (goal_*: the "
+            "target relative to the shoulder, thorax frame, cm; goal models' data only)",
         ),
         Schema(
             "averages",
@@ -711,6 +715,13 @@ def _check(df: pd.DataFrame, schema: Schema, where: str) -> None:
             )
     allowed = set(schema.columns) | (set(ANGLE_COLUMNS) if schema.angles else set())
     allowed |= {f"{a}_sd" for a in ANGLE_COLUMNS} if schema.angle_sd else set()
+    for col in GOAL_COLUMNS if schema.goal else ():
+        if col in df.columns and not pd.api.types.is_float_dtype(df[col].dtype):
+            raise SchemaError(
+                f"{schema.name} table {where}: goal column {col!r} has dtype "
+                f"{df[col].dtype}, expected float"
+            )
+        allowed.add(col)
     extra = [c for c in df.columns if c not in allowed]
     if extra and not schema.extra_ok:
         raise SchemaError(f"{schema.name} table {where}: unexpected columns {extra}")

@@ -1,4 +1,5 @@
-"""Every condition of the closed loop on one subject: intact, oracle, locked, each export."""
+"""Every condition of the closed loop on one subject: intact, oracle, locked, compensation,
+each export, and each goal export under each goal error (``<export>@<error>``)."""
 
 import logging
 import zlib
@@ -20,6 +21,8 @@ from synergy_elbow.closed_loop.sim import (
 )
 from synergy_elbow.closed_loop.slices import ClosedLoopStudy3Slice, ControlConfig, TaskConfig
 from synergy_elbow.closed_loop.user import ElbowModel, User
+from synergy_elbow.goal import VisionGoal
+from synergy_elbow.realtime.predictor import goal_indices
 
 log = logging.getLogger(__name__)
 EPISODE_KEYS = ["condition", "subject", "target", "repetition"]
@@ -31,14 +34,41 @@ def episode_noise(seed: int, subject: str, target: int, repetition: int) -> Nois
     condition that draws more of one kind (a predictor's sensor noise) leaves the others
     as they are."""
     key = zlib.crc32(f"{seed}/closed_loop/{subject}/{target}/{repetition}".encode())
-    motor, timing, sensor = (np.random.default_rng(s) for s in np.random.SeedSequence(key).spawn(3))
-    return Noise(motor=motor, timing=timing, sensor=sensor)
+    streams = np.random.SeedSequence(key).spawn(4)
+    motor, timing, sensor, goal = (np.random.default_rng(s) for s in streams)
+    return Noise(motor=motor, timing=timing, sensor=sensor, goal=goal)
 
 
-def sources(user: User, exports: Mapping[str, tuple], *, live_cfg, control, task, tau_s):
+def conditions(
+    exports: Mapping[str, tuple], goal_errors: Mapping[str, object]
+) -> dict[str, tuple[str, VisionGoal | None]]:
+    """``{condition: (export, how its goal is located)}``: every export, and every goal
+    model's also as ``<export>@<error>`` under each of ``goal_errors`` (name -> an object
+    with ``sd_cm`` and ``wrong_share``, ``study3.closed_loop.goal_errors``)."""
+    out: dict[str, tuple[str, VisionGoal | None]] = {}
+    for name, (_, meta) in exports.items():
+        goal = bool(goal_indices(meta["columns"]))
+        out[name] = (name, VisionGoal() if goal else None)
+        for error, spec in goal_errors.items() if goal else ():
+            vision = VisionGoal(sd_cm=float(spec.sd_cm), wrong_share=float(spec.wrong_share))
+            out[f"{name}@{error}"] = (name, vision)
+    return out
+
+
+def sources(
+    user: User,
+    exports: Mapping[str, tuple],
+    *,
+    live_cfg,
+    control,
+    task,
+    tau_s,
+    vision: Mapping[str, VisionGoal | None] | None = None,
+):
     """``{condition: elbow source}``: intact, oracle, locked and one live prosthesis per
-    export (``exports``: name -> (module, meta)), under ``live_cfg`` or (None) each export's
-    own stored live rules, as the service would apply them."""
+    export (``exports``: condition -> (module, meta); ``vision``: how a goal model's
+    goal is located, exact where not given), under ``live_cfg`` or (None) each export's own
+    stored live rules, as the service would apply them."""
     from synergy_elbow.realtime.live import live_config
 
     out = {
@@ -54,7 +84,8 @@ def sources(user: User, exports: Mapping[str, tuple], *, live_cfg, control, task
     }
     for name, (module, meta) in exports.items():
         rules = live_cfg or live_config(meta)
-        predictor = LivePredictor(module, meta, rules, control.sensor_noise_deg)
+        seen = (vision or {}).get(name)
+        predictor = LivePredictor(module, meta, rules, control.sensor_noise_deg, seen)
         out[name] = LiveElbow(predictor, tau_s=tau_s, warmup_s=task.warmup_s)
     return out
 
@@ -70,22 +101,27 @@ def run_subject(
     tau_s: float,
     repetitions: int,
     seed: int,
+    goal_errors: Mapping[str, object] | None = None,
 ) -> dict[str, pd.DataFrame]:
-    """Episodes (one row per condition x target x repetition) and their frames."""
+    """Episodes (one row per condition x target x repetition) and their frames; the
+    conditions: ``BASELINES``, then ``conditions(exports, goal_errors)``."""
     rows, frames = [], []
-    prostheses = [c for c in (*BASELINES, *exports) if c != "intact"]
+    models = conditions(exports, goal_errors or {})
+    prostheses = [c for c in (*BASELINES, *models) if c != "intact"]
     learned = {c: ElbowModel(control.learning_rate) for c in prostheses}
     for repetition in range(1, repetitions + 1):
         for target in sorted(user.targets):
-            for condition in [*BASELINES, *exports]:
+            for condition in [*BASELINES, *models]:
                 noise = episode_noise(seed, subject, target, repetition)
+                export, vision = models.get(condition, (None, None))
                 source = sources(
                     user,
-                    {condition: exports[condition]} if condition in exports else {},
+                    {condition: exports[export]} if export is not None else {},
                     live_cfg=live_cfg,
                     control=control,
                     task=task,
                     tau_s=tau_s,
+                    vision={condition: vision},
                 )[condition]
                 source.internal = learned.get(condition)  # kept across the user's reaches
                 found, path = run_episode(

@@ -9,9 +9,13 @@ angles go through the service's ``FrameHandler`` (causal filter, 10-frame window
 rules, range-of-motion clamp) and the answer through the same first-order actuator lag. The
 user sees a prosthesis only through the visual delay.
 
+A goal model's stream also carries the movement goal: the target as a vision system
+locates it (``goal.VisionGoal``: exact, or with a position error or a wrong target, drawn
+once per reach), relative to the shoulder in the thorax frame as the trunk moves.
+
 Every source of noise has its own random stream (:class:`Noise`): the motor noise of the
-shoulder steps, the reach durations and the sensor noise on the streamed angles, so every
-condition of one episode shares the user's noise draw for draw.
+shoulder steps, the reach durations, the sensor noise on the streamed angles and the goal's
+errors, so every condition of one episode shares the user's noise draw for draw.
 """
 
 import math
@@ -37,8 +41,9 @@ from synergy_elbow.closed_loop.user import (
     effort_weights,
     min_jerk,
 )
+from synergy_elbow.goal import GOAL_COLUMNS, VisionGoal
 from synergy_elbow.realtime.live import LiveConfig
-from synergy_elbow.realtime.predictor import FrameHandler, Predictor
+from synergy_elbow.realtime.predictor import FrameHandler, Predictor, goal_indices
 from synergy_elbow.realtime.protocol import Frame
 
 FS_HZ = 120.0
@@ -57,6 +62,8 @@ class Noise(NamedTuple):
     """The reach and return durations (one draw each)."""
     sensor: np.random.Generator
     """White noise on the angles a predictor is streamed (one draw per angle a frame)."""
+    goal: np.random.Generator
+    """The goal's errors as a vision system makes them (``goal.VisionGoal``, once a reach)."""
 
 
 class Elbow:
@@ -73,6 +80,9 @@ class Elbow:
     ) -> None:
         """At rest before the target appears (``noise``: the episode's streams)."""
         self.elbow = np.asarray(elbow, float).copy()
+
+    def aim(self, user: User, target: int, rng: np.random.Generator) -> None:
+        """The episode's target, before ``reset`` (a goal model is streamed where it is)."""
 
     def step(
         self, shoulder: FloatArray, head: FloatArray, planned: FloatArray, trunk: FloatArray
@@ -110,7 +120,7 @@ class ProsthesisElbow(Elbow):
         self.alpha = 1.0 if tau_s <= 0 else 1.0 - math.exp(-1.0 / (FS_HZ * tau_s))
 
     def step(self, shoulder, head, planned, trunk):
-        target = self.command(shoulder, head, planned)
+        target = self.command(shoulder, head, planned, trunk)
         if target is not None:
             self.elbow = self.elbow + self.alpha * (np.asarray(target, float) - self.elbow)
         return self.elbow
@@ -124,7 +134,9 @@ class OracleElbow(ProsthesisElbow):
     is that model's own cost."""
 
     def __init__(self, user: User, *, tau_s: float) -> None:
-        super().__init__(lambda shoulder, head, planned: user.intact_elbow(planned), tau_s=tau_s)
+        super().__init__(
+            lambda shoulder, head, planned, trunk: user.intact_elbow(planned), tau_s=tau_s
+        )
 
 
 class CompensationElbow(ProsthesisElbow):
@@ -160,29 +172,55 @@ class LivePredictor:
     """The service's predictor on a simulated stream: the user's angles (plus the IMU's
     noise) in the model's column order, one frame per call."""
 
-    def __init__(self, module, meta, cfg: LiveConfig, noise_deg: float):
+    def __init__(
+        self, module, meta, cfg: LiveConfig, noise_deg: float, vision: VisionGoal | None = None
+    ):
         self.columns = list(meta["columns"])
         members = int(meta.get("members", 1))
+        goal = goal_indices(self.columns)
         predictor = Predictor(
-            module, n_inputs=len(self.columns), window=int(meta["window"]), members=members
+            module,
+            n_inputs=len(self.columns),
+            window=int(meta["window"]),
+            members=members,
+            goal=goal,
         )
         self.handler = FrameHandler(predictor, cfg, outputs=tuple(meta.get("outputs", ELBOW)))
         self.noise = noise_deg
+        self.angles = [i for i in range(len(self.columns)) if i not in goal]
+        self.vision = vision if goal else None
+        """How the goal is located (a goal model: exact by default); None: no goal."""
+        if goal and self.vision is None:
+            self.vision = VisionGoal()
+        self.user: User | None = None
+        self.point: FloatArray | None = None
+        """The goal as located, a world point (m)."""
         self.rng: np.random.Generator | None = None
         self.seq = 0
+
+    def aim(self, user: User, target: int, rng: np.random.Generator) -> None:
+        """Locate the episode's target (the vision's error drawn from ``rng``)."""
+        if self.vision is None:
+            return
+        goals = {k: user.goal_cm(p, UPRIGHT) for k, p in user.targets.items()}
+        seen = self.vision.perceive(target, goals, rng)
+        self.user = user
+        self.point = user.to_world(user.traits.segments.shoulder + seen / 100.0, UPRIGHT)
 
     def reset(self, rng: np.random.Generator) -> None:
         """A new stream whose sensor noise comes from ``rng`` (the episode's sensor stream)."""
         self.handler.reset()
         self.rng, self.seq = rng, 0
 
-    def __call__(self, shoulder, head, planned):
+    def __call__(self, shoulder, head, planned, trunk=UPRIGHT):
         angles = dict(zip(SHOULDER_JOINTS, shoulder, strict=True))
         angles |= dict(zip(("hd_x", "hd_y", "hd_z"), head, strict=True))
         assert self.rng is not None, "reset(rng) before the first frame"
-        values = np.array(
-            [angles[c] for c in self.columns]
-        ) + self.noise * self.rng.standard_normal(len(self.columns))
+        if self.vision is not None:
+            assert self.user is not None and self.point is not None, "aim() before reset()"
+            angles |= dict(zip(GOAL_COLUMNS, self.user.goal_cm(self.point, trunk), strict=True))
+        values = np.array([angles[c] for c in self.columns])
+        values[self.angles] += self.noise * self.rng.standard_normal(len(self.angles))
         d = self.handler.frame(Frame(self.seq, self.seq / FS_HZ, tuple(float(v) for v in values)))
         self.seq += 1
         return d.output
@@ -194,6 +232,9 @@ class LiveElbow(ProsthesisElbow):
     def __init__(self, predictor: LivePredictor, *, tau_s: float, warmup_s: float) -> None:
         super().__init__(predictor, tau_s=tau_s)
         self.predictor, self.warmup = predictor, int(round(warmup_s * FS_HZ))
+
+    def aim(self, user, target, rng):
+        self.predictor.aim(user, target, rng)
 
     def reset(self, shoulder, head, elbow, noise):
         super().reset(shoulder, head, elbow, noise)
@@ -323,6 +364,7 @@ def run_episode(
     return)."""
     shoulder, elbow = user.rest()
     neutral, look = user.head(None), user.head(user.targets[target])
+    source.aim(user, target, noise.goal)
     source.reset(shoulder, neutral, elbow, noise)
     body = Body(shoulder, UPRIGHT.copy(), source.elbow.copy())
     start = user.tip(body.shoulder, body.elbow, body.trunk)

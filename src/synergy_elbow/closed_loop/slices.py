@@ -44,8 +44,9 @@ _CONTROL = (
     "compensation_gain_per_s",
 )
 _TASK = ("time_limit_s", "hold_s", "return_limit_s", "settle_window_s", "swing_deg", "warmup_s")
-EPISODE_ONLY = ("repetitions", "actuator_tau_s")
-"""The episode keys neither model holds: how many episodes, and the prosthesis's motor."""
+EPISODE_ONLY = ("repetitions", "actuator_tau_s", "goal_errors")
+"""The episode keys neither model holds: how many episodes, the prosthesis's motor, and the
+goal models' goal errors (the conditions they add)."""
 
 ControlConfig = part_of(
     "ControlConfig",

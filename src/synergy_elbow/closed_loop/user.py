@@ -123,6 +123,12 @@ class User:
         """The glenohumeral centre in the world, m."""
         return self.to_world(np.asarray(self.traits.segments.shoulder, float), trunk)
 
+    def goal_cm(self, point: FloatArray, trunk: FloatArray) -> FloatArray:
+        """A world point as a goal model's input (``goal.GOAL_COLUMNS``): relative to the
+        shoulder centre in the thorax frame, the trunk at ``trunk``, cm."""
+        shoulder = np.asarray(self.traits.segments.shoulder, float)
+        return (self.to_thorax(point, trunk) - shoulder) * 100.0
+
     def jacobian(self, shoulder: FloatArray, elbow: FloatArray, trunk: FloatArray) -> FloatArray:
         """d fingertip (world) / d (sh_x, sh_y, sh_z, tr_flex, tr_bend, tr_rot, el_x, el_y),
         m/rad (3, 8): MuJoCo's arm columns turned with the trunk, and the trunk's by central

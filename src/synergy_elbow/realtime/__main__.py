@@ -106,6 +106,7 @@ def _live_overrides(args: argparse.Namespace) -> dict:
     given = {
         "filter": False if args.no_filter else None,
         "input_bound_deg": args.input_bound_deg,
+        "goal_bound_cm": args.goal_bound_cm,
         "max_jump": args.max_jump,
         "resync_frames": args.resync_frames,
         "unsure_sd_deg": args.unsure_sd_deg,
@@ -178,6 +179,9 @@ def parser() -> argparse.ArgumentParser:
     sv.add_argument("--no-filter", action="store_true", help="feed raw frames (no causal low-pass)")
     sv.add_argument(
         "--input-bound-deg", type=positive_finite, help="physiological input bound (360)"
+    )
+    sv.add_argument(
+        "--goal-bound-cm", type=positive_finite, help="a goal model's goal bound, cm (200)"
     )
     sv.add_argument("--rom-el-x", type=_range, help="el_x range of motion LO,HI (-80,80)")
     sv.add_argument("--rom-el-y", type=_range, help="el_y range of motion LO,HI (0,150)")

@@ -1,7 +1,8 @@
 """What the live path does to a frame before the network sees it, and what it may send.
 
 The models learn from low-passed angles (SPEC §4), so the live path low-passes every input
-channel too, but causally: a frame's filtered value depends only on it and the frames before
+angle too, but causally (a goal model's goal columns are not measured signals and are not
+filtered, as in training): a frame's filtered value depends only on it and the frames before
 it (:class:`CausalLowpass`, the same Butterworth design as ``preprocess.butterworth_lowpass``,
 its state carried frame to frame). :class:`LiveConfig` holds every rule the service applies
 (filter, physiological input bound, the elbow's range of motion, sequence-jump limits, the
@@ -38,6 +39,8 @@ class LiveConfig:
     """Frame rate the filter is designed for (SPEC §2: 120 Hz)."""
     input_bound_deg: float = 360.0
     """An input angle beyond ±this is a bad frame (``out_of_range``); finite."""
+    goal_bound_cm: float = 200.0
+    """A goal coordinate (``goal.GOAL_COLUMNS``) beyond ±this is a bad frame; finite."""
     rom_deg: Mapping[str, tuple[float, float]] = field(default_factory=lambda: DEFAULT_ROM_DEG)
     """Outputs are clamped to these ranges of motion before they are sent."""
     max_jump: int = 120
@@ -53,6 +56,10 @@ class LiveConfig:
         if not (math.isfinite(self.input_bound_deg) and self.input_bound_deg > 0):
             raise ValueError(
                 f"LiveConfig: input_bound_deg must be finite and > 0, got {self.input_bound_deg}"
+            )
+        if not (math.isfinite(self.goal_bound_cm) and self.goal_bound_cm > 0):
+            raise ValueError(
+                f"LiveConfig: goal_bound_cm must be finite and > 0, got {self.goal_bound_cm}"
             )
         if self.max_jump < 1 or self.resync_frames < 1:
             raise ValueError("LiveConfig: max_jump and resync_frames must be >= 1")

@@ -43,6 +43,13 @@ from synergy_elbow.realtime.protocol import Frame, FrameError
 FloatArray = NDArray[np.float64]
 
 
+def goal_indices(columns) -> tuple[int, ...]:
+    """Positions of a goal model's goal columns among its input ``columns``."""
+    from synergy_elbow.goal import is_goal
+
+    return tuple(i for i, c in enumerate(columns) if is_goal(c))
+
+
 def ensemble_stats(members: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Mean and SD (ddof 1; 0 for one member) over axis -2 of (..., members, outputs)."""
     mean = members.mean(axis=-2)
@@ -65,12 +72,22 @@ class Predictor:
     ``module`` None predicts zeros (a stream of the frame rules and the filter only)."""
 
     def __init__(
-        self, module: torch.nn.Module | None, *, n_inputs: int, window: int, members: int = 1
+        self,
+        module: torch.nn.Module | None,
+        *,
+        n_inputs: int,
+        window: int,
+        members: int = 1,
+        goal: tuple[int, ...] = (),
     ) -> None:
         self.module = module
         self.window = window
         self.n_inputs = n_inputs
         self.members = members
+        self.goal = tuple(goal)
+        """Positions of the goal columns among the inputs (cm, not filtered)."""
+        if any(not 0 <= i < n_inputs for i in self.goal):
+            raise ValueError(f"Predictor: goal columns {self.goal} outside {n_inputs} inputs")
         self._win = np.zeros((window, n_inputs), dtype=np.float64)
         self._tensor = torch.from_numpy(self._win).unsqueeze(0)
         self.count = 0
@@ -130,12 +147,16 @@ class FrameHandler:
         self.predictor = predictor
         self.cfg = cfg or LiveConfig()
         self.rom_lo, self.rom_hi = self.cfg.rom(list(outputs))
+        goal = np.zeros(predictor.n_inputs, dtype=bool)
+        goal[list(predictor.goal)] = True
+        self._angle, self._goal = np.flatnonzero(~goal), np.flatnonzero(goal)
+        self._bound = np.where(goal, self.cfg.goal_bound_cm, self.cfg.input_bound_deg)
         self.lowpass = (
             CausalLowpass(
                 cutoff_hz=self.cfg.cutoff_hz,
                 order=self.cfg.order,
                 fs_hz=self.cfg.fs_hz,
-                n_channels=predictor.n_inputs,
+                n_channels=len(self._angle),
             )
             if self.cfg.filter
             else None
@@ -205,7 +226,13 @@ class FrameHandler:
     # --- frames -----------------------------------------------------------------------------
 
     def _push(self, values: FloatArray) -> FloatArray:
-        filtered = values if self.lowpass is None else self.lowpass.step(values)
+        if self.lowpass is None:
+            filtered = values
+        elif len(self._goal):  # the angles filtered, the goal as sent
+            filtered = values.copy()
+            filtered[self._angle] = self.lowpass.step(values[self._angle])
+        else:
+            filtered = self.lowpass.step(values)
         self.predictor.push(filtered)
         return filtered
 
@@ -238,11 +265,14 @@ class FrameHandler:
         resync = started and self.last_seq is None
         if len(frame.values) != self.predictor.n_inputs:
             return self._bad("field_count", frame.seq, frame.t, now, "wrong number of values")
-        if max(map(abs, frame.values)) > self.cfg.input_bound_deg:
-            bound = self.cfg.input_bound_deg
-            note = f"an input beyond ±{bound:g} deg"
-            return self._bad("out_of_range", frame.seq, frame.t, now, note)
         values = np.array(frame.values, dtype=np.float64)
+        beyond = np.abs(values) > self._bound
+        if beyond.any():
+            if beyond[self._angle].any():
+                note = f"an input beyond ±{self.cfg.input_bound_deg:g} deg"
+            else:
+                note = f"a goal coordinate beyond ±{self.cfg.goal_bound_cm:g} cm"
+            return self._bad("out_of_range", frame.seq, frame.t, now, note)
         reinit = self.last_valid_seq is None and self.last_output is not None and not resync
         missing, restart_note = self._fill_gap(frame.seq, values)
         filtered = self._push(values)

@@ -35,7 +35,7 @@ from synergy_elbow.io.skeleton import JointNames
 from synergy_elbow.realtime.axis_stream import AxisBvhStream
 from synergy_elbow.realtime.export import load_realtime
 from synergy_elbow.realtime.live import LiveConfig, live_config
-from synergy_elbow.realtime.predictor import Decision, FrameHandler, Predictor
+from synergy_elbow.realtime.predictor import Decision, FrameHandler, Predictor, goal_indices
 from synergy_elbow.realtime.protocol import (
     MAX_DATAGRAM,
     MAX_FRAME_BYTES,
@@ -250,6 +250,7 @@ class Service:
             n_inputs=len(self.columns),
             window=self.meta["window"],
             members=int(self.meta.get("members", 1)),
+            goal=goal_indices(self.columns),
         )
         self.handler = FrameHandler(
             self.predictor, self.live, outputs=tuple(self.meta.get("outputs", ELBOW))
@@ -258,6 +259,11 @@ class Service:
         if cfg.input_format == "axis":
             if cfg.reference_bvh is None:
                 raise ValueError("ServiceConfig: input_format 'axis' needs reference_bvh")
+            if self.predictor.goal:
+                raise ValueError(
+                    f"{cfg.model}: a goal model (inputs {self.columns}) needs the goal in "
+                    "every frame; Axis Neuron's stream carries none (use input_format text)"
+                )
             self.axis = AxisBvhStream(cfg.reference_bvh, columns=self.columns, names=cfg.joints)
         self.stop = threading.Event()
         self.stats = Stats()

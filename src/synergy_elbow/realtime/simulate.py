@@ -25,6 +25,7 @@ from synergy_elbow.realtime.predictor import (
     FrameHandler,
     Predictor,
     ensemble_stats,
+    goal_indices,
     run_module,
 )
 from synergy_elbow.realtime.protocol import FrameError, format_frame, parse_frame
@@ -38,8 +39,8 @@ class _Recorder(Predictor):
     """Records every window it is asked to predict on, and the frame it came with (answers
     zeros)."""
 
-    def __init__(self, n_inputs: int, window: int) -> None:
-        super().__init__(None, n_inputs=n_inputs, window=window)
+    def __init__(self, n_inputs: int, window: int, goal: tuple[int, ...] = ()) -> None:
+        super().__init__(None, n_inputs=n_inputs, window=window, goal=goal)
         self.windows: list[FloatArray] = []
         self.frames: list[int] = []
         self.current = -1
@@ -54,8 +55,8 @@ class _Replayer(Predictor):
     """Answers from outputs predicted in one batch for the recorded windows (NaN rows:
     not computed, answered as zeros so that the frame rules run as in the first pass)."""
 
-    def __init__(self, module, *, n_inputs, window, members, windows, outputs) -> None:
-        super().__init__(module, n_inputs=n_inputs, window=window, members=members)
+    def __init__(self, module, *, n_inputs, window, members, windows, outputs, goal=()) -> None:
+        super().__init__(module, n_inputs=n_inputs, window=window, members=members, goal=goal)
         self._windows, self._outputs, self._i = windows, outputs, 0
         self.skipped: list[int] = []
         self.current = -1
@@ -166,7 +167,8 @@ def stream_recording(
     window, members = int(meta["window"]), int(meta.get("members", 1))
     outputs = tuple(meta.get("outputs", ELBOW))
     packets = datagrams(frames, rate_hz=rate_hz)
-    recorder = _Recorder(len(columns), window)
+    goal = goal_indices(columns)
+    recorder = _Recorder(len(columns), window, goal)
     first = _decide_all(FrameHandler(recorder, cfg, outputs=outputs), packets, len(columns))
     if module is None:
         return _table(first, columns, rate_hz)
@@ -179,6 +181,7 @@ def stream_recording(
         members=members,
         windows=recorder.windows,
         outputs=predicted,
+        goal=goal,
     )
     decisions = _decide_all(FrameHandler(replayer, cfg, outputs=outputs), packets, len(columns))
     table = _table(decisions, columns, rate_hz)

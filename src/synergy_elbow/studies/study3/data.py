@@ -234,6 +234,12 @@ def input_sequences(
     movements: pd.DataFrame, space: SynergySpace, /, *, columns: Sequence[str]
 ) -> list[FloatArray]:
     """Per movement (in movement order) the scaled input columns."""
+    missing = [c for c in columns if c not in movements.columns]
+    if missing:
+        raise Study3Error(
+            f"the movements lack the model's input columns {missing}"
+            + (" (a goal model: the sidecars' targets give them)" if "goal_x" in missing else "")
+        )
     scaled = apply_scaling(ordered_rows(movements), space.scaling)
     return [g[list(columns)].to_numpy(float) for _, g in scaled.groupby("movement", sort=True)]
 
@@ -250,6 +256,34 @@ def subject_space(train: pd.DataFrame, /, *, cfg: SpaceSlice) -> SynergySpace:
         variance_threshold=cfg.variance_threshold,
         components=cfg.components,
     )
+
+
+def goal_data(g_data: pd.DataFrame, sidecars: Mapping[str, str], /) -> pd.DataFrame:
+    """The G-Model data with each subject's goal (``goal.with_goal``) from its sidecar
+    (``sidecars``: subject -> JSON file); an error names the file that lacks targets."""
+    import json
+    from pathlib import Path
+
+    from synergy_elbow.goal import goal_positions, with_goal
+
+    parts = []
+    for subject, rows in g_data.groupby("subject", sort=False):
+        path = sidecars[str(subject)]
+        goals = goal_positions(json.loads(Path(path).read_text()), source=path)
+        parts.append(with_goal(rows, goals, source=path))
+    return pd.concat(parts).loc[g_data.index]
+
+
+def goal_scaling(g_data: pd.DataFrame, scaling: pd.DataFrame, /) -> pd.DataFrame:
+    """The generic ``scaling`` table with the goal's rows appended: the goal's range over
+    the G-Model data mapped to [-1, 1] as the angles' are (centre and half range in cm,
+    in the ``*_deg`` columns that hold each row's own unit)."""
+    from synergy_elbow.goal import GOAL_COLUMNS
+
+    rows = fit_scaling(g_data, columns=GOAL_COLUMNS)
+    keys = scaling.iloc[:1][[c for c in scaling.columns if c not in rows.columns]]
+    rows = rows.assign(**{c: keys[c].iloc[0] for c in keys.columns})[list(scaling.columns)]
+    return pd.concat([scaling, rows], ignore_index=True)
 
 
 def split(movements: pd.DataFrame, /, *, cfg: SplitSlice) -> tuple[pd.DataFrame, pd.DataFrame]:

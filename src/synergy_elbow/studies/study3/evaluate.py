@@ -1,6 +1,7 @@
 """Study 3 offline evaluation (SPEC §8): every model on every able-bodied subject's test
 movements, the fingertip tracking, and the amputee validation without elbow ground truth."""
 
+import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,9 +24,10 @@ from synergy_elbow.studies.study3.train import predict_elbow
 from synergy_elbow.targets import target_positions
 from synergy_elbow.train import load_model
 
-"""Samples of a time-normalised fingertip path (averages and similarity)."""
+log = logging.getLogger(__name__)
 
 PATH_SAMPLES = 100
+"""Samples of a time-normalised fingertip path (averages and similarity)."""
 # the keys of the reference rows: the measured angles, no model
 MEASURED = {"model": "measured", "kind": "measured", "inputs": "-"}
 
@@ -173,6 +175,7 @@ def load_subject(
     movement of the training session) with its sidecar's arm and targets."""
     import json
 
+    from synergy_elbow.goal import GoalError, goal_positions, with_goal
     from synergy_elbow.studies.study3.data import split
     from synergy_elbow.studies.study3.reach import arm_of
     from synergy_elbow.tables import read_table
@@ -184,6 +187,11 @@ def load_subject(
         movements = movements[movements["session"] == cfg.train_session]
     meta = json.loads(Path(meta_path).read_text())
     arm = arm_of(meta, mode=cfg.arm, fixed=cfg.fixed_arm)
+    try:  # the goal models' input (every movement's target's position)
+        goals = goal_positions(meta, source=str(meta_path))
+        movements = with_goal(movements, goals, source=str(meta_path))
+    except GoalError as err:  # only a goal model needs it, and then says so
+        log.warning("%s: no goal (%s)", name, err)
     return eval_subject(name, movements, meta, arm)
 
 

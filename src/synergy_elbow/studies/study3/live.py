@@ -55,6 +55,7 @@ def live_rules(cfg: LivePathSlice) -> LiveConfig:
         order=int(cfg.filter.order),
         fs_hz=float(cfg.fs_hz),
         input_bound_deg=float(live.input_bound_deg),
+        goal_bound_cm=float(live.goal_bound_cm),
         rom_deg={k: (float(v[0]), float(v[1])) for k, v in live.rom_deg.items()},
         max_jump=int(live.max_jump),
         resync_frames=int(live.resync_frames),
@@ -70,6 +71,7 @@ def live_meta(rules: LiveConfig) -> dict:
         "order": rules.order,
         "fs_hz": rules.fs_hz,
         "input_bound_deg": rules.input_bound_deg,
+        "goal_bound_cm": rules.goal_bound_cm,
         "rom_deg": {k: list(v) for k, v in rules.rom_deg.items()},
         "max_jump": rules.max_jump,
         "resync_frames": rules.resync_frames,
@@ -109,12 +111,35 @@ def live_elbow(
     module, meta: Mapping, recording: pd.DataFrame, rows: pd.DataFrame, rules: LiveConfig
 ) -> tuple[FloatArray, pd.DataFrame]:
     """The live path's answer (deg) at each of ``rows`` and the whole stream table."""
-    frames = recording[list(meta["columns"])].to_numpy(float)
     idx = frame_index(recording, rows, fs_hz=rules.fs_hz)
+    frames = stream_frames(recording, rows, idx, columns=meta["columns"])
     needed = np.zeros(len(frames), dtype=bool)
     needed[idx] = True
     stream = stream_recording(module, meta, frames, cfg=rules, rate_hz=rules.fs_hz, needed=needed)
     return stream[list(ELBOW)].to_numpy(float)[idx], stream.iloc[idx]
+
+
+def stream_frames(
+    recording: pd.DataFrame, rows: pd.DataFrame, idx: np.ndarray, /, *, columns: Sequence[str]
+) -> FloatArray:
+    """The frames a sender streams for a model's ``columns``: the recording's angles and,
+    for a goal model, the goal of the movement each frame belongs to (``goal.goal_frames``:
+    ``rows``' goal at their frames ``idx``, held between movements)."""
+    from synergy_elbow.goal import GOAL_COLUMNS, goal_frames, is_goal
+
+    goal = None
+    if any(is_goal(c) for c in columns):
+        if not set(GOAL_COLUMNS) <= set(rows.columns):
+            raise ValueError(
+                "a goal model's stream needs the movements' goal (their sidecar's targets)"
+            )
+        goal = goal_frames(idx, rows[list(GOAL_COLUMNS)].to_numpy(float), len(recording))
+    return np.column_stack(
+        [
+            goal[:, GOAL_COLUMNS.index(c)] if is_goal(c) else recording[c].to_numpy(float)
+            for c in columns
+        ]
+    )
 
 
 @dataclass(frozen=True)

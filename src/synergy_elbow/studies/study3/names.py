@@ -1,13 +1,20 @@
 """Study 3's names, for the DAG and the package alike (no numpy, no torch).
 
-A model's ``kind`` is its family: ``p`` (a subject's P-Model), ``g`` (the G-Model) or
-``gavg`` (the G-Model-AVG); ``inputs`` is an input-set name (``3dof``, ``6dof``) whose
-columns the config's ``study3.inputs`` lists; ``model`` is a model's unique name in the
-study (``model_name``), as in study 2. A generic model's file is ``<kind>_<inputs>``.
+A model's ``kind`` is its family: ``p`` (a subject's P-Model), ``g`` (the G-Model),
+``gavg`` (the G-Model-AVG) or ``goal`` (the G-Model given the movement goal too: the
+G-Model's data, its input set's columns and ``goal.GOAL_COLUMNS``); ``inputs`` is an
+input-set name (``3dof``, ``6dof``) whose columns the config's ``study3.inputs`` lists;
+``model`` is a model's unique name in the study (``model_name``), as in study 2. A
+generic model's file is ``<kind>_<inputs>``.
 """
 
-KIND_LABELS = {"p": "P-Model", "g": "G-Model", "gavg": "G-Model-AVG"}
-GENERIC_KINDS = ("g", "gavg")
+from collections.abc import Sequence
+
+KIND_LABELS = {"p": "P-Model", "g": "G-Model", "gavg": "G-Model-AVG", "goal": "Goal G-Model"}
+GENERIC_KINDS = ("g", "gavg", "goal")
+GOAL_KIND = "goal"
+DATA_KIND = {"g": "g", "gavg": "gavg", "goal": "g"}
+"""Whose data a generic kind is trained on (``results/study3/generic/<data>_data.parquet``)."""
 # the subject name of the pooled data and its synergy space
 GENERIC = "generic"
 # the synergy-variant name of study 3's spaces in the weights tables
@@ -40,6 +47,18 @@ def model_name(kind: str, inputs: str, subject: str) -> str:
     subject's P-Model ``p_<inputs>_<subject>`` (``p_3dof_S01``)."""
     stem = model_file(kind, inputs)
     return stem if kind in GENERIC_KINDS else f"{stem}_{subject}"
+
+
+def input_columns(kind: str, columns: Sequence[str]) -> list[str]:
+    """A model's input columns: its input set's, and the goal's for a goal model."""
+    from synergy_elbow.goal import GOAL_COLUMNS
+
+    return [*columns, *GOAL_COLUMNS] if kind == GOAL_KIND else list(columns)
+
+
+def generic_kinds(goal_models: bool) -> list[str]:
+    """The generic kinds a run trains (``study3.goal_models``: the goal models too)."""
+    return [k for k in GENERIC_KINDS if goal_models or k != GOAL_KIND]
 
 
 def kind_of(name: str) -> str:

@@ -108,12 +108,14 @@ class GenericDataStudy3Slice(SpaceSlice):
     average_time_base: Literal["fs", "normalised"]
     fs_hz: float = Field(description="preprocess.fs_hz")
     subjects: list[str] = Field(description="the able-bodied subjects, in input order")
+    goal_models: bool = Field(description="the G-Model data carry the goal (study3.goal_models)")
 
     @classmethod
     def take(cls, config: Raw, **context: Any) -> Raw:
         s3 = config["study3"]
         return {
             **super().take(config, **context),
+            "goal_models": s3["goal_models"],
             "generic_repetitions": s3["generic_repetitions"],
             "average_time_base": s3["average_time_base"],
             "fs_hz": config["preprocess"]["fs_hz"],
@@ -162,7 +164,15 @@ class EvaluateStudy3Slice(EvalSubjectsSlice):
 LiveFrameRules = part_of(
     "LiveFrameRules",
     LiveConfig,
-    keep=("filter", "input_bound_deg", "rom_deg", "max_jump", "resync_frames", "unsure_sd_deg"),
+    keep=(
+        "filter",
+        "input_bound_deg",
+        "goal_bound_cm",
+        "rom_deg",
+        "max_jump",
+        "resync_frames",
+        "unsure_sd_deg",
+    ),
     module=__name__,
     doc="The frame rules of ``study3.live`` (its fields): whether the service low-passes its "
     "inputs, what it does with a bad frame and an answer.",

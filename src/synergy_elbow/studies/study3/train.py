@@ -17,7 +17,7 @@ from synergy_elbow.studies.study3.data import (
     ordered_rows,
     space_from_extra,
 )
-from synergy_elbow.studies.study3.names import model_name
+from synergy_elbow.studies.study3.names import input_columns, model_name
 from synergy_elbow.studies.study3.slices import TrainStudy3Slice
 from synergy_elbow.train import (
     TrainConfig,
@@ -160,7 +160,7 @@ def train_input_sets(
     rows, histories = [], []
     base = TrainConfig(**cfg.training.model_dump(), progress_every=5)
     network = cfg.network.model_dump()
-    sets = {k: v for k, v in cfg.inputs.items() if k in model_path}
+    sets = {k: input_columns(kind, v) for k, v in cfg.inputs.items() if k in model_path}
     warm_up(len(next(iter(sets.values()))), network, threads=base.threads)
     for i, (inputs, columns) in enumerate(sets.items(), start=1):
         keys = {
