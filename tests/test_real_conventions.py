@@ -8,12 +8,14 @@ from scipy.spatial.transform import Rotation
 from synergy_elbow.io.ue_adl import load_angles, load_markers, load_static
 from synergy_elbow.studies.real.conventions import (
     CLUSTERS,
+    agreement,
     align_trial,
     calibrate,
     crop_offset,
     elbow_flexion_deg,
     forearm_rotation_deg,
     humerus_frame,
+    offset_spread,
     reconstruct,
     rigid_fit,
     thorax_frame,
@@ -138,3 +140,25 @@ def test_one_shipped_trial_aligns_and_agrees():
         )
     )
     assert r["el_y"] > 0.99 and r["el_x"] < -0.95  # the database's pronation is negative
+
+
+def test_agreement_and_spread_recover_planted_signs_and_offsets():
+    t = np.linspace(0, 6, 300)
+    frames, crops = [], []
+    for subject, sign, offset in (("S1", -1.0, 5.0), ("S2", -1.0, 15.0), ("S3", 1.0, 0.0)):
+        el_x = 30 * np.sin(t)
+        db = {"forearm pronation-supination": sign * el_x + offset}
+        frames.append(
+            pd.DataFrame({"el_x": el_x, **db, "subject": subject, "task": "D", "trial": 1})
+        )
+        crops.append({"subject": subject, "task": "D", "trial": 1, "ambiguous": False})
+    aligned, crops = pd.concat(frames, ignore_index=True), pd.DataFrame(crops)
+    table = agreement(crops, aligned, {"el_x": "forearm pronation-supination"})
+    np.testing.assert_allclose(table["sign"], [-1, -1, 1])
+    np.testing.assert_allclose(table["offset_deg"], [5, 15, 0], atol=1e-9)
+    np.testing.assert_allclose(table["rmse_deg"], 0, atol=1e-9)
+    spread = offset_spread(table, crops, aligned).iloc[0]
+    assert spread["sign"] == -1 and spread["sign_outliers"] == "S3"
+    assert spread["offset_mean_deg"] == pytest.approx(10) and spread[
+        "rmse_common_offset_deg"
+    ] == pytest.approx(5)

@@ -353,12 +353,15 @@ def agreement(
 
 
 def offset_spread(table: pd.DataFrame, crops: pd.DataFrame, aligned: pd.DataFrame) -> pd.DataFrame:
-    """Per angle, the spread of the per-subject offsets (mean, SD, min, max) and the RMSE
-    the cohort's one mean offset and sign leave against each subject's own."""
+    """Per angle, the cohort's sign (the majority's), the subjects whose sign differs
+    (``sign_outliers``), and over the others the spread of the per-subject offsets (mean,
+    SD, min, max) and the RMSE that one cohort offset leaves against each subject's own."""
     aligned = usable(crops, aligned)
     rows = []
     for angle, part in table.groupby("angle", sort=False):
         sign = float(np.sign(part["sign"].sum())) or 1.0
+        outliers = part.loc[part["sign"] != sign, "subject"]
+        part = part[part["sign"] == sign]
         mean = float(part["offset_deg"].mean())
         common = []
         for _, row in part.iterrows():
@@ -369,7 +372,8 @@ def offset_spread(table: pd.DataFrame, crops: pd.DataFrame, aligned: pd.DataFram
             {
                 "angle": angle,
                 "sign": sign,
-                "signs_agree": bool((part["sign"] == sign).all()),
+                "sign_outliers": " ".join(outliers),
+                "n_subjects": len(part),
                 "offset_mean_deg": mean,
                 "offset_sd_deg": float(part["offset_deg"].std(ddof=1)),
                 "offset_min_deg": float(part["offset_deg"].min()),
@@ -377,7 +381,7 @@ def offset_spread(table: pd.DataFrame, crops: pd.DataFrame, aligned: pd.DataFram
                 "rmse_own_offset_deg": float(part["rmse_deg"].mean()),
                 "rmse_common_offset_deg": float(np.mean(common)),
                 "r_median": float(part["r"].median()),
-                "r_min": float(part["r"].min()),
+                "r_min": float(part["r"].abs().min()),
             }
         )
     return pd.DataFrame(rows)
