@@ -466,6 +466,8 @@ study3:
   touch_radius_m: 0.05
   # train the goal G-Models goal_<input set> (the target's position relative to the shoulder as an input too; needs targets in every sidecar)
   goal_models: true
+  # the goal as a vision system gives it: the goal models are also evaluated (offline, and in the closed loop as <export>@<name>) with these errors (docs/study3.md, docs/closed_loop.md)
+  goal_errors: {"noise2cm": {"sd_cm": 2.0, "wrong_share": 0.0}, "noise5cm": {"sd_cm": 5.0, "wrong_share": 0.0}, "wrong10": {"sd_cm": 0.0, "wrong_share": 0.1}}
   # generic models exported to TorchScript (<g|gavg|goal>_<input set>)
   export: ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "goal_3dof", "goal_6dof"]
   # subject of the trace and fingertip figures; null = the first
@@ -518,8 +520,6 @@ study3:
     swing_deg: 0.5
     # rest frames streamed before the target appears, s
     warmup_s: 0.5
-    # the goal as a vision system gives it: each goal export also runs as <export>@<name> with these errors (docs/closed_loop.md)
-    goal_errors: {"noise2cm": {"sd_cm": 2.0, "wrong_share": 0.0}, "noise5cm": {"sd_cm": 5.0, "wrong_share": 0.0}, "wrong10": {"sd_cm": 0.0, "wrong_share": 0.1}}
     # P3 subjects simulated as users; null = every P3 subject
     subjects: null
     # subject of the animation and path figure; null = the first

@@ -6,6 +6,12 @@ not depend on the weights); CPU seconds per 1/120 s frame, side by side in one r
 the share of the user's own arm (the cohort's redundancy resolution, called once a frame
 for the intention). Writes results/bench/closed_loop.json with the CPU model.
 
+Where the workflow has run the stage, it also reads the stage's own results: issue 26's goal
+(``figures.goal_check``: the best strategy other than intact and oracle against 99 % success,
+movement time within 10 % of the intact user's and trunk excursion within 5 deg of it,
+every condition's three numbers beside it) from ``results/study3/closed_loop/
+conditions.parquet``, and the stage's CPU seconds from Snakemake's benchmark files.
+
     .venv/bin/python bench/bench_closed_loop.py [--subject S01] [--targets 8]
 """
 
@@ -61,6 +67,34 @@ def _time(user, name, exports, *, control, task, targets, seed) -> dict:
     }
 
 
+def stage_results() -> dict:
+    """The goal check and the stage's CPU from the last workflow run, where there is one."""
+    import pandas as pd
+
+    from synergy_elbow.closed_loop.figures import GOAL, goal_check
+
+    out: dict = {}
+    table_path = ROOT / "results" / "study3" / "closed_loop" / "conditions.parquet"
+    if table_path.is_file():
+        table = pd.read_parquet(table_path)
+        intact = float(table.set_index("condition").loc["intact", "movement_time_s"])
+        out["goal"] = {"criteria": GOAL, **goal_check(table)}
+        out["conditions_measured"] = {
+            r.condition: {
+                "success_pct": round(float(r.success_pct), 1),
+                "movement_time_ratio": round(float(r.movement_time_s) / intact, 3),
+                "trunk_excursion_deg": round(float(r.trunk_excursion_deg), 2),
+            }
+            for r in table.itertuples()
+        }
+        out["conditions_source"] = str(table_path.relative_to(ROOT))
+    bench = sorted((ROOT / "results" / "benchmarks" / "study3").glob("closed_loop_study3/*.tsv"))
+    if bench:
+        cpu = sum(float(pd.read_csv(p, sep="\t")["cpu_time"].iloc[-1]) for p in bench)
+        out["stage_cpu_s"] = {"closed_loop_study3": round(cpu, 1), "jobs": len(bench)}
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--subject", default="S01")
@@ -102,6 +136,7 @@ def main() -> None:
         "frame_s": 1 / 120,
         "real_time_factor_model": round(rows["model"]["us_per_frame"] / 1e6 * 120, 3),
         "numpy": np.__version__,
+        **stage_results(),
     }
     out = ROOT / "results" / "bench" / "closed_loop.json"
     out.parent.mkdir(parents=True, exist_ok=True)

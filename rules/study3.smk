@@ -148,6 +148,7 @@ rule evaluate_study3:
         predictions="results/study3/evaluation/predictions.parquet",
         fingertip="results/study3/evaluation/fingertip.parquet",
         touch="results/study3/evaluation/touch.parquet",
+        goal_errors="results/study3/evaluation/goal_errors.parquet",
         traces=as_report(
             "results/study3/evaluation/traces.png",
             caption="../report/study3_traces.rst",
@@ -178,6 +179,7 @@ rule evaluate_study3:
         runtime=20,
     params:
         cfg=EvaluateStudy3Slice.of(config, subjects=S3_SUBJECTS),
+        seed=config["seed"],
     script:
         "../workflow_scripts/evaluate_study3.py"
 
@@ -432,6 +434,7 @@ rule summarise_study3:
             f"results/study3/amputee/{s}/similarity.parquet" for s in S3_AMPUTEES
         ],
         live_cases="results/study3/live/cases.parquet",
+        goal_errors="results/study3/evaluation/goal_errors.parquet",
         live_delay="results/study3/live/delay.parquet",
         live_ensemble="results/study3/live/ensemble.parquet",
         live_touch=[

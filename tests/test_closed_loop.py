@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 from pydantic import ValidationError
 
-from synergy_elbow.closed_loop.figures import conditions_table
+from synergy_elbow.closed_loop.figures import conditions_table, summary_markdown
 from synergy_elbow.closed_loop.run import configs, episode_noise, run_subject, sources
 from synergy_elbow.closed_loop.sim import (
     IntactElbow,
@@ -457,12 +457,15 @@ def test_goal_exports_run_clean_and_under_every_goal_error(user, tmp_path):
     from synergy_elbow.config import GoalErrorConfig
 
     errors = {"noise5cm": GoalErrorConfig(sd_cm=5.0), "wrong10": GoalErrorConfig(wrong_share=0.1)}
-    exports = {"goalish": _goal_export(tmp_path)}
+    exports = {"goal_6dof": _goal_export(tmp_path)}
     named = conditions(exports, errors)
-    assert list(named) == ["goalish", "goalish@noise5cm", "goalish@wrong10"]
-    assert named["goalish@wrong10"][1].wrong_share == 0.1
+    assert list(named) == ["goal_6dof", "goal_6dof@noise5cm", "goal_6dof@wrong10"]
+    assert named["goal_6dof@wrong10"][1].wrong_share == 0.1
+    from dataclasses import replace
+
+    two = replace(user, targets={k: user.targets[k] for k in (1, 2)})  # two targets: fast
     out = run_subject(
-        user,
+        two,
         "S01",
         exports,
         live_cfg=None,
@@ -475,6 +478,10 @@ def test_goal_exports_run_clean_and_under_every_goal_error(user, tmp_path):
     )
     validate(out["episodes"], "closed_loop_episodes")
     ran = set(out["episodes"]["condition"])
-    assert {"goalish", "goalish@noise5cm", "goalish@wrong10"} <= ran
+    assert set(named) <= ran
     planned = out["episodes"].pivot(index="target", columns="condition", values="planned_time_s")
     assert planned.nunique(axis=1).eq(1).all()  # the goal's stream leaves the others alone
+    text = summary_markdown(
+        conditions_table(out["episodes"]), synthetic=True, renderer="none", radius_m=0.05
+    )
+    assert "- `goal_6dof@wrong10`:" in text and "(the goal exact:" in text

@@ -40,7 +40,7 @@ def main(smk) -> None:
         tau_s=tau,
         repetitions=cfg.closed_loop.repetitions,
         seed=smk.params.seed,
-        goal_errors=cfg.closed_loop.goal_errors,
+        goal_errors=cfg.goal_errors,
     )
     write_table(out["episodes"], smk.output.episodes, "closed_loop_episodes", config=cfg)
     write_table(out["frames"], smk.output.frames, "closed_loop_frames", config=cfg)

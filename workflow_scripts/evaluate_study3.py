@@ -5,15 +5,18 @@ from synergy_elbow.jobserver import hand_over
 if __name__ == "__main__":  # run by Snakemake: in the warm job server, if one is up
     hand_over(snakemake)  # noqa: F821
 
+from pathlib import Path
+
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.metrics import mean_rmse_rows
-from synergy_elbow.studies.study3.evaluate import evaluate_all, load_subject
+from synergy_elbow.studies.study3.evaluate import evaluate_all, goal_error_scores, load_subject
 from synergy_elbow.studies.study3.figures import (
     plot_accuracy,
     plot_fingertip,
     plot_pmodel_boxes,
     plot_traces,
 )
+from synergy_elbow.studies.study3.names import GOAL_KIND
 from synergy_elbow.studies.study3.slices import EvaluateStudy3Slice
 from synergy_elbow.tables import write_table
 from synergy_elbow.tracking import log_run, run_script
@@ -37,6 +40,11 @@ def main(smk) -> None:
     tables = evaluate_all({**models, "*": smk.input.generic}, subjects, radius_m=cfg.radius_m)
     for key, schema in SCHEMAS.items():
         write_table(tables[key], getattr(smk.output, key), schema, config=cfg)
+    goal = [p for p in smk.input.generic if Path(p).stem.startswith(f"{GOAL_KIND}_")]
+    errors = goal_error_scores(
+        goal, subjects, errors=cfg.goal_errors, seed=smk.params.seed, radius_m=cfg.radius_m
+    )
+    write_table(errors, smk.output.goal_errors, "study3_goal_errors", config=cfg)
     trace = cfg.trace_subject
     plot_traces(tables["predictions"], smk.output.traces, subject=trace)
     plot_pmodel_boxes(tables["metrics"], smk.output.boxes)

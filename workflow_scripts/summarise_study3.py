@@ -11,6 +11,7 @@ from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.study3.names import TABLE_SCHEMAS
 from synergy_elbow.studies.study3.slices import SummariseStudy3Slice
 from synergy_elbow.studies.study3.stats import (
+    goal_markdown,
     live_markdown,
     summary_markdown,
     summary_tables,
@@ -42,6 +43,7 @@ def main(smk) -> None:
         live_touch,
         live_similarity,
         amputees=cfg.amputees,
+        goal_errors=read_table(inp.goal_errors, "study3_goal_errors"),
     )
     write_tables(labelled(tables), smk.output, TABLE_SCHEMAS, config=cfg)
     write_text(tables_markdown(tables), smk.output.markdown)
@@ -55,7 +57,8 @@ def main(smk) -> None:
         tables["live_amputee"],
         train_filter=cfg.train_filter,
     )
-    write_text(summary + "\n".join(live) + "\n", smk.output.summary)
+    goal = goal_markdown(tables["goal"], cases)
+    write_text(summary + "\n".join(live + goal) + "\n", smk.output.summary)
     mean = tables["table_4_1"].set_index("subject").loc["mean"]
     log_run(
         stage="study3",

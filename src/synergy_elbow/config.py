@@ -689,15 +689,6 @@ class ClosedLoopConfig(_Strict):
     warmup_s: float = Field(
         0.5, ge=0, description="rest frames streamed before the target appears, s"
     )
-    goal_errors: dict[GoalErrorName, GoalErrorConfig] = Field(
-        {
-            "noise2cm": GoalErrorConfig(sd_cm=2.0),
-            "noise5cm": GoalErrorConfig(sd_cm=5.0),
-            "wrong10": GoalErrorConfig(wrong_share=0.1),
-        },
-        description="the goal as a vision system gives it: each goal export also runs as "
-        "<export>@<name> with these errors (docs/closed_loop.md)",
-    )
     subjects: list[str] | None = Field(
         None, description="P3 subjects simulated as users; null = every P3 subject"
     )
@@ -778,6 +769,16 @@ class Study3Config(_Strict):
         True,
         description="train the goal G-Models goal_<input set> (the target's position "
         "relative to the shoulder as an input too; needs targets in every sidecar)",
+    )
+    goal_errors: dict[GoalErrorName, GoalErrorConfig] = Field(
+        {
+            "noise2cm": GoalErrorConfig(sd_cm=2.0),
+            "noise5cm": GoalErrorConfig(sd_cm=5.0),
+            "wrong10": GoalErrorConfig(wrong_share=0.1),
+        },
+        description="the goal as a vision system gives it: the goal models are also evaluated "
+        "(offline, and in the closed loop as <export>@<name>) with these errors "
+        "(docs/study3.md, docs/closed_loop.md)",
     )
     export: list[str] = Field(
         ["g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "goal_3dof", "goal_6dof"],

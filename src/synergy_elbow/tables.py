@@ -437,6 +437,22 @@ SCHEMAS: dict[str, Schema] = {
             description="per export and case: mean held-out RMSE over subjects, touches",
         ),
         Schema(
+            "study3_goal_errors",
+            1,
+            {
+                "model": "str",
+                "error": "str",
+                "subject": "str",
+                "rmse_deg": "float",
+                "rmse_el_x_deg": "float",
+                "rmse_el_y_deg": "float",
+                "touched": "int",
+                "movements": "int",
+            },
+            description="a goal model's held-out RMSE and touches per subject with the goal "
+            "exact and under each goal error (study3.goal_errors)",
+        ),
+        Schema(
             "study3_live_delay",
             1,
             {"frequency_hz": "float", "delay_ms": "float"},
@@ -669,6 +685,13 @@ SCHEMAS: dict[str, Schema] = {
             {"model": "str", "case": "str", "rmse_deg": "float", "touched": "int"} | _TABLE,
             extra_ok=True,
             description="the live path's three cases per export",
+        ),
+        Schema(
+            "study3_goal_table",
+            1,
+            {"model": "str", "error": "str", "rmse_deg": "float", "touched": "int"} | _TABLE,
+            extra_ok=True,
+            description="the goal models, exact and under each goal error, beside the G-Model",
         ),
         Schema(
             "study3_live_amputee_table",

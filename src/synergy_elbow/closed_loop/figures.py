@@ -513,6 +513,32 @@ def _sd(value: float, spec: str) -> str:
     return "n/a" if not np.isfinite(value) else format(value, spec)
 
 
+def _goal_lines(by: pd.DataFrame) -> list[str]:
+    """Each goal-error condition (``<export>@<error>``) beside its export with the goal
+    exact, and each goal export beside the shoulder-only G-Model of its input set."""
+    errors = [c for c in by.index if "@" in c]
+    goals = [c for c in by.index if c.startswith("goal_") and "@" not in c]
+    if not goals:
+        return []
+
+    def mt(c: str) -> str:
+        v = by.loc[c, "movement_time_s"]
+        return "n/a" if not np.isfinite(v) else f"{v:.2f} s"
+
+    lines = ["", "The movement goal as an input (docs/closed_loop.md, goal exports):", ""]
+    for c in goals:
+        g = "g_" + c.partition("_")[2]
+        ref = f"; `{g}` {by.loc[g, 'success_pct']:.0f} %, {mt(g)}" if g in by.index else ""
+        lines.append(f"- `{c}`: {by.loc[c, 'success_pct']:.0f} %, {mt(c)}{ref}")
+    for c in errors:
+        clean = c.partition("@")[0]
+        lines.append(
+            f"- `{c}`: {by.loc[c, 'success_pct']:.0f} %, {mt(c)} (the goal exact: "
+            f"{by.loc[clean, 'success_pct']:.0f} %, {mt(clean)})"
+        )
+    return lines
+
+
 def summary_markdown(
     table: pd.DataFrame, *, synthetic: bool, renderer: str, radius_m: float
 ) -> str:
@@ -587,6 +613,7 @@ def summary_markdown(
             for r in table.itertuples(index=False)
             if r.condition not in ("intact", "oracle")
         ],
+        *_goal_lines(by),
         "",
         f"The animation ({renderer}) shows one user reaching every target with the intact arm, "
         "the oracle, the locked elbow and the best export side by side.",

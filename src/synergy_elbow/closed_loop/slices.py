@@ -11,7 +11,14 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.config import ClosedLoopConfig, RuleSlice, Study3Config, part_of
+from synergy_elbow.config import (
+    ClosedLoopConfig,
+    GoalErrorConfig,
+    GoalErrorName,
+    RuleSlice,
+    Study3Config,
+    part_of,
+)
 
 Raw = dict[str, Any]
 
@@ -44,9 +51,8 @@ _CONTROL = (
     "compensation_gain_per_s",
 )
 _TASK = ("time_limit_s", "hold_s", "return_limit_s", "settle_window_s", "swing_deg", "warmup_s")
-EPISODE_ONLY = ("repetitions", "actuator_tau_s", "goal_errors")
-"""The episode keys neither model holds: how many episodes, the prosthesis's motor, and the
-goal models' goal errors (the conditions they add)."""
+EPISODE_ONLY = ("repetitions", "actuator_tau_s")
+"""The episode keys neither model holds: how many episodes, and the prosthesis's motor."""
 
 ControlConfig = part_of(
     "ControlConfig",
@@ -96,6 +102,9 @@ class ClosedLoopStudy3Slice(_UsersSlice):
 
     closed_loop: EpisodeConfig
     exports: list[str] = Field(description="every export, the ensemble last")
+    goal_errors: dict[GoalErrorName, GoalErrorConfig] = Field(
+        description="study3.goal_errors: each goal export also runs as <export>@<name>"
+    )
 
     @classmethod
     def take(cls, config: Raw, **context: Any) -> Raw:
@@ -104,6 +113,7 @@ class ClosedLoopStudy3Slice(_UsersSlice):
             **super().take(config, **context),
             "closed_loop": {k: c[k] for k in EpisodeConfig.model_fields},
             "exports": context["exports"],
+            "goal_errors": config["study3"]["goal_errors"],
         }
 
 

@@ -210,6 +210,74 @@ def evaluate_all(
     return {k: pd.concat(v, ignore_index=True) for k, v in parts.items()}
 
 
+def perceived_goals(movements: pd.DataFrame, vision, rng: np.random.Generator, /) -> pd.DataFrame:
+    """``movements`` with each movement's goal as ``vision`` (``goal.VisionGoal``) locates
+    it: one draw per movement, in movement order; the wrong goal is the nearest other
+    target among the movements' targets."""
+    from synergy_elbow.goal import GOAL_COLUMNS
+
+    cols = list(GOAL_COLUMNS)
+    first = movements.groupby("movement", sort=True).first()
+    goals = {int(t): g[cols].to_numpy(float) for t, g in first.groupby("target").first().iterrows()}
+    out = movements.copy()
+    for movement, row in first.iterrows():
+        seen = vision.perceive(int(row["target"]), goals, rng)
+        out.loc[movements["movement"] == movement, cols] = seen
+    return out
+
+
+def goal_error_scores(
+    model_paths: Sequence[str],
+    subjects: Sequence[EvalSubject],
+    *,
+    errors: Mapping[str, object],
+    seed: int,
+    radius_m: float,
+) -> pd.DataFrame:
+    """Every goal model on every subject's test movements with the goal exact
+    (``names.EXACT``) and under each of ``errors`` (name -> ``sd_cm``, ``wrong_share``):
+    held-out RMSE and touches. Each (error, subject) draws its own seeded errors, the same
+    for every model."""
+    from synergy_elbow.goal import VisionGoal
+    from synergy_elbow.seeding import derived_seed
+    from synergy_elbow.studies.study3.names import EXACT
+
+    visions = {EXACT: None} | {
+        k: VisionGoal(sd_cm=float(v.sd_cm), wrong_share=float(v.wrong_share))
+        for k, v in errors.items()
+    }
+    loaded = [model_keys(p) for p in model_paths]
+    rows = []
+    for subject in subjects:
+        ordered = subject.movements.sort_values(["movement", "sample"]).reset_index(drop=True)
+        for error, vision in visions.items():
+            given = ordered
+            if vision is not None:
+                rng = np.random.default_rng(
+                    derived_seed(seed, "study3", "goal_errors", error, subject.name)
+                )
+                given = perceived_goals(ordered, vision, rng)
+            for model, extra, keys in loaded:
+                _, elbow = predict_elbow(model, extra, given)
+                scores = score(ordered[list(ELBOW)].to_numpy(float), elbow)
+                found = touches(_paths(subject, ordered, elbow), subject.targets, radius_m=radius_m)
+                rows.append(
+                    {
+                        "model": keys["model"],
+                        "error": error,
+                        "subject": subject.name,
+                        "rmse_deg": scores["rmse_deg.mean"],
+                        "rmse_el_x_deg": scores["rmse_deg.el_x"],
+                        "rmse_el_y_deg": scores["rmse_deg.el_y"],
+                        "touched": int(found["touched"].sum()),
+                        "movements": int(len(found)),
+                    }
+                )
+    columns = ["model", "error", "subject", "rmse_deg", "rmse_el_x_deg", "rmse_el_y_deg"]
+    out = pd.DataFrame(rows, columns=[*columns, "touched", "movements"])
+    return out.astype({"touched": "int64", "movements": "int64"})
+
+
 def amputee_validation(
     model_paths: Sequence[str],
     amputee: EvalSubject,

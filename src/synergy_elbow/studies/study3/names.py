@@ -13,6 +13,8 @@ from collections.abc import Sequence
 KIND_LABELS = {"p": "P-Model", "g": "G-Model", "gavg": "G-Model-AVG", "goal": "Goal G-Model"}
 GENERIC_KINDS = ("g", "gavg", "goal")
 GOAL_KIND = "goal"
+EXACT = "exact"
+"""The goal-error name of a goal model given the goal exactly."""
 DATA_KIND = {"g": "g", "gavg": "gavg", "goal": "g"}
 """Whose data a generic kind is trained on (``results/study3/generic/<data>_data.parquet``)."""
 # the subject name of the pooled data and its synergy space
@@ -33,6 +35,7 @@ TABLE_SCHEMAS = {
     "similarity": "study3_similarity_table",
     "live_cases": "study3_live_cases_table",
     "live_amputee": "study3_live_amputee_table",
+    "goal": "study3_goal_table",
 }
 TABLES = tuple(TABLE_SCHEMAS)
 

@@ -20,6 +20,8 @@ from synergy_elbow.config import (
     ArmConfig,
     CnnLstmConfig,
     FilterConfig,
+    GoalErrorConfig,
+    GoalErrorName,
     LiveConfig,
     Protocol,
     RuleSlice,
@@ -153,12 +155,19 @@ class EvaluateStudy3Slice(EvalSubjectsSlice):
     """The test subjects and whose traces the figures show (rule evaluate_study3)."""
 
     trace_subject: str = Field(description="study3.trace_subject, else the first subject")
+    goal_errors: dict[GoalErrorName, GoalErrorConfig] = Field(
+        description="study3.goal_errors: the goal models are also scored under these"
+    )
 
     @classmethod
     def take(cls, config: Raw, **context: Any) -> Raw:
         first = (context["subjects"] or ["none"])[0]
         trace = config["study3"]["trace_subject"] or first
-        return {**super().take(config, **context), "trace_subject": trace}
+        return {
+            **super().take(config, **context),
+            "trace_subject": trace,
+            "goal_errors": config["study3"]["goal_errors"],
+        }
 
 
 LiveFrameRules = part_of(

@@ -274,6 +274,78 @@ def live_markdown(
     return lines
 
 
+def goal_table(
+    goal_errors: pd.DataFrame, metrics: pd.DataFrame, touch: pd.DataFrame
+) -> pd.DataFrame:
+    """Per goal model and goal error: mean held-out RMSE over the able-bodied subjects and
+    the targets touched, after the G-Model of each input set (error ``-``) for reference."""
+    columns = ["model", "error", "rmse_deg", "touched", "movements", "subjects"]
+    if goal_errors.empty:
+        return pd.DataFrame(columns=columns).astype({"rmse_deg": float, "touched": "int64"})
+    agg = (
+        goal_errors.groupby(["model", "error"], sort=False)
+        .agg(
+            rmse_deg=("rmse_deg", "mean"),
+            touched=("touched", "sum"),
+            movements=("movements", "sum"),
+            subjects=("subject", "nunique"),
+        )
+        .reset_index()
+    )
+    subjects = set(goal_errors["subject"])
+    refs = []
+    for model in agg["model"].unique():
+        g = "g_" + model.partition("_")[2]
+        rmse = mean_rmse_rows(metrics[(metrics["model"] == g)])
+        rmse = rmse[rmse["test_subject"].isin(subjects)]
+        hits = touch[(touch["model"] == g) & touch["subject"].isin(subjects)]
+        if len(rmse) and len(hits):
+            refs.append(
+                {
+                    "model": g,
+                    "error": "-",
+                    "rmse_deg": float(rmse.groupby("test_subject")["value"].mean().mean()),
+                    "touched": int(hits["touched"].sum()),
+                    "movements": int(len(hits)),
+                    "subjects": int(hits["subject"].nunique()),
+                }
+            )
+    out = pd.concat([pd.DataFrame(refs, columns=columns), agg[columns]], ignore_index=True)
+    return out.astype({"touched": "int64", "movements": "int64", "subjects": "int64"})
+
+
+def goal_markdown(table: pd.DataFrame, live_cases: pd.DataFrame) -> list[str]:
+    """The goal models' section of the summary: offline with the goal exact and under each
+    goal error, beside the G-Model, and through the live path (case c)."""
+    if table.empty:
+        return []
+    lines = [
+        "",
+        "## Goal models: the movement goal as an input",
+        "",
+        "The G-Model's data and inputs plus the target's position relative to the shoulder "
+        "(thorax frame, cm), as a gaze tracker and a camera could give it (docs/study3.md). "
+        "Held-out RMSE (mean over the able-bodied subjects) and targets touched offline, "
+        "with the goal exact and as a vision system gives it (`study3.goal_errors`):",
+        "",
+        "| model | goal | RMSE | touched |",
+        "| --- | --- | --- | --- |",
+    ]
+    for row in table.itertuples(index=False):
+        goal = "none (G-Model)" if row.error == "-" else row.error
+        lines.append(
+            f"| {row.model} | {goal} | {row.rmse_deg:.2f}° | {row.touched} of {row.movements} |"
+        )
+    live = live_cases[(live_cases["case"] == "c") & live_cases["model"].isin(table["model"])]
+    if not live.empty:
+        lines += ["", "Through the live path (case c, the goal exact):", ""]
+        for row in live.itertuples(index=False):
+            lines.append(
+                f"* {row.model}: RMSE {row.rmse_deg:.2f}°, touched {row.touched} of {row.movements}"
+            )
+    return lines
+
+
 def summary_tables(
     metrics: pd.DataFrame,
     training: pd.DataFrame,
@@ -284,10 +356,11 @@ def summary_tables(
     live_similarity: pd.DataFrame,
     *,
     amputees: list[str],
+    goal_errors: pd.DataFrame | None = None,
 ) -> dict[str, pd.DataFrame]:
     """The study's final tables by name (``names.TABLE_SCHEMAS``): Table 4.1, training
     cost, touches, path similarity, the live cases and the amputees through the live path
-    (empty without live touches)."""
+    (empty without live touches) and the goal models (empty without them)."""
     amputee_touch = touch[touch["subject"].isin(amputees)]
     live_amputee = (
         live_amputee_table(live_touch, amputee_touch, live_similarity)
@@ -301,6 +374,7 @@ def summary_tables(
         "similarity": similarity_table(similarity),
         "live_cases": live_cases,
         "live_amputee": live_amputee,
+        "goal": goal_table(pd.DataFrame() if goal_errors is None else goal_errors, metrics, touch),
     }
 
 
@@ -313,6 +387,7 @@ def tables_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
         "similarity": "Fingertip path vs the healthy average, Pearson r",
         "live_cases": "Through the live path: held-out RMSE and touches, cases a-c",
         "live_amputee": "The amputee through the live path",
+        "goal": "Goal models, the goal exact and under each goal error, beside the G-Model",
     }
     text = ["# Study 3 tables", ""]
     for key, title in titles.items():
