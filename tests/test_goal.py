@@ -197,3 +197,59 @@ def test_goal_rows_are_scaled_like_the_angles_and_a_goal_model_reads_them():
     validate(movements, "movements")  # the goal rides in the movements table
     with pytest.raises(Exception, match="goal column 'goal_x'"):
         validate(movements.assign(goal_x="1"), "movements")
+
+
+def test_offline_goal_errors_draw_once_per_movement():
+    from synergy_elbow.studies.study3.evaluate import perceived_goals
+
+    goals = goal_positions(META, source="s.json")
+    movements = with_goal(
+        pd.DataFrame(
+            {"movement": [0, 0, 0, 1, 1], "target": pd.array([1, 1, 1, 3, 3], dtype="Int64")}
+        ),
+        goals,
+        source="s.json",
+    )
+    off = perceived_goals(movements, VisionGoal(sd_cm=5.0), np.random.default_rng(0))
+    cols = list(GOAL_COLUMNS)
+    assert off.loc[off["movement"] == 0, cols].nunique().eq(1).all()  # one offset a movement
+    assert not np.allclose(off[cols].to_numpy(), movements[cols].to_numpy())
+    wrong = perceived_goals(movements, VisionGoal(wrong_share=1.0), np.random.default_rng(0))
+    np.testing.assert_allclose(wrong[cols].to_numpy()[0], goals[3])  # 3 is 1's only other
+    np.testing.assert_allclose(wrong[cols].to_numpy()[-1], goals[1])
+
+
+def test_the_goal_table_puts_the_g_model_of_each_input_set_first():
+    from synergy_elbow.studies.study3.stats import goal_table
+
+    errors = pd.DataFrame(
+        {
+            "model": ["goal_6dof"] * 4,
+            "error": ["exact", "exact", "wrong10", "wrong10"],
+            "subject": ["S01", "S02"] * 2,
+            "rmse_deg": [2.0, 4.0, 6.0, 8.0],
+            "touched": [8, 7, 6, 5],
+            "movements": [8, 8, 8, 8],
+        }
+    )
+    metrics = pd.DataFrame(
+        {
+            "model": ["g_6dof"] * 3,
+            "test_subject": ["S01", "S02", "S09"],
+            "metric": "rmse_deg",
+            "dof": "mean",
+            "value": [5.0, 7.0, 100.0],
+        }
+    )
+    touch = pd.DataFrame(
+        {"model": "g_6dof", "subject": ["S01", "S02", "S09"], "touched": [True, False, True]}
+    )
+    table = goal_table(errors, metrics, touch).set_index(["model", "error"])
+    assert table.index.tolist() == [
+        ("g_6dof", "-"),
+        ("goal_6dof", "exact"),
+        ("goal_6dof", "wrong10"),
+    ]
+    assert table.loc[("g_6dof", "-"), "rmse_deg"] == 6.0  # only the goal models' subjects
+    assert table.loc[("goal_6dof", "wrong10"), "rmse_deg"] == 7.0
+    assert table.loc[("goal_6dof", "exact"), "touched"] == 15
