@@ -485,3 +485,23 @@ def test_goal_exports_run_clean_and_under_every_goal_error(user, tmp_path):
         conditions_table(out["episodes"]), synthetic=True, renderer="none", radius_m=0.05
     )
     assert "- `goal_6dof@wrong10`:" in text and "(the goal exact:" in text
+
+
+def test_the_warm_up_without_answers_leaves_every_answer_exact(user, tmp_path):
+    """The warm-up at rest skips the network on all but its last frame: the filter, the
+    window and the frame rules see every frame, so every answer after is bit-identical."""
+    from synergy_elbow.closed_loop.sim import LivePredictor
+    from synergy_elbow.realtime.live import LiveConfig
+
+    module, meta = _goal_export(tmp_path)
+    shoulder, _ = user.rest()
+    head = user.head(None)
+    runs = []
+    for skip in (False, True):
+        p = LivePredictor(module, meta, LiveConfig(), noise_deg=0.5)
+        p.aim(user, 2, np.random.default_rng(0))
+        p.reset(np.random.default_rng(3))
+        out = [p(shoulder, head, None, answer=not skip or k == 59) for k in range(60)]
+        out += [p(shoulder + k, head, None) for k in range(20)]
+        runs.append(np.array(out[59:]))
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -212,7 +212,12 @@ class LivePredictor:
         self.handler.reset()
         self.rng, self.seq = rng, 0
 
-    def __call__(self, shoulder, head, planned, trunk=UPRIGHT):
+    def __call__(self, shoulder, head, planned, trunk=UPRIGHT, *, answer: bool = True):
+        """The live answer to this frame (None before the first); ``answer`` False: the
+        frame goes through the filter, the window and the frame rules, but the network is
+        not run (its answer would not be used: the warm-up at rest, whose last frame's
+        answer alone sets the elbow), so the state is the same and the answers after it
+        are exact."""
         angles = dict(zip(SHOULDER_JOINTS, shoulder, strict=True))
         angles |= dict(zip(("hd_x", "hd_y", "hd_z"), head, strict=True))
         assert self.rng is not None, "reset(rng) before the first frame"
@@ -221,9 +226,15 @@ class LivePredictor:
             angles |= dict(zip(GOAL_COLUMNS, self.user.goal_cm(self.point, trunk), strict=True))
         values = np.array([angles[c] for c in self.columns])
         values[self.angles] += self.noise * self.rng.standard_normal(len(self.angles))
-        d = self.handler.frame(Frame(self.seq, self.seq / FS_HZ, tuple(float(v) for v in values)))
+        frame = Frame(self.seq, self.seq / FS_HZ, tuple(float(v) for v in values))
+        predictor = self.handler.predictor
+        module, predictor.module = predictor.module, predictor.module if answer else None
+        try:
+            d = self.handler.frame(frame)
+        finally:
+            predictor.module = module
         self.seq += 1
-        return d.output
+        return d.output if answer else None
 
 
 class LiveElbow(ProsthesisElbow):
@@ -239,8 +250,9 @@ class LiveElbow(ProsthesisElbow):
     def reset(self, shoulder, head, elbow, noise):
         super().reset(shoulder, head, elbow, noise)
         self.predictor.reset(noise.sensor)
-        for _ in range(self.warmup):  # the stream runs at rest before the target appears
-            out = self.predictor(shoulder, head, None)
+        out = None
+        for k in range(self.warmup):  # the stream runs at rest before the target appears
+            out = self.predictor(shoulder, head, None, answer=k == self.warmup - 1)
         if out is not None:
             self.elbow = np.asarray(out, float).copy()
 
