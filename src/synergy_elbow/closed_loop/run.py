@@ -25,7 +25,6 @@ from synergy_elbow.goal import VisionGoal
 from synergy_elbow.realtime.predictor import goal_indices
 
 log = logging.getLogger(__name__)
-EPISODE_KEYS = ["condition", "subject", "target", "repetition"]
 
 
 def episode_noise(seed: int, subject: str, target: int, repetition: int) -> Noise:

@@ -61,7 +61,6 @@ __all__ = [
     "write_recording",
 ]
 
-RECORDING_SUFFIXES = (".csv", ".bvh")
 _JOINT_OPTIONS = {f"{f.name}_joint": f.name for f in fields(JointNames)}
 _OPTIONS = {
     "fs_hz",

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from synergy_elbow.io.plain import (
@@ -195,11 +194,3 @@ def header_columns(path: str | os.PathLike) -> list[str]:
     names = first.split(sep) if first else []
     check_header(path, names)
     return [c.strip() for c in names]
-
-
-def as_frame(table: AxisCsv) -> pd.DataFrame:
-    """The raw channels as a frame (for inspection)."""
-    data = {"time_s": table.time_s}
-    for joint, (order, values) in table.euler.items():
-        data |= {f"{joint}-{a}rotation": values[:, i] for i, a in enumerate(order)}
-    return pd.DataFrame(data)

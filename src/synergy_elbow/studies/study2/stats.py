@@ -85,12 +85,6 @@ def anova_table(results: Mapping[str, Result | str]) -> pd.DataFrame:
     return out[["table", *[c for c in out.columns if c != "table"]]]
 
 
-def similarity_matrix(similarity: pd.DataFrame, dof: str) -> pd.DataFrame:
-    """Subjects x targets of Pearson r for one DOF (Fig 3.6 layout)."""
-    part = similarity[similarity["dof"] == dof]
-    return part.pivot(index="subject", columns="target", values="r")
-
-
 def study2_tables(
     metrics: pd.DataFrame,
     reach: pd.DataFrame,
