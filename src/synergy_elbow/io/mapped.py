@@ -167,6 +167,16 @@ def read_mapped_csv(
     used = [m.column for m in columns.values()] + ([time_column] if time_column else [])
     table = _parse_numeric(path, lines, only=used)
     fs_in, t0 = source_rate(path, table, time_column, source_fs_hz)
+    return _mapped_angles(path, table, columns, factor, angle_unit), fs_in, t0
+
+
+def _mapped_angles(
+    path: os.PathLike | str,
+    table: pd.DataFrame,
+    columns: dict[str, Mapped],
+    factor: float,
+    angle_unit: str,
+) -> pd.DataFrame:
     degrees = table[[m.column for m in columns.values()]] * factor
     why = f"read as {angle_unit}: check data.importer.angle_unit"
     check_columns_bound(path, degrees, list(degrees.columns), limit_deg=MAX_ANGLE_DEG, why=why)
@@ -174,7 +184,27 @@ def read_mapped_csv(
     angles = {
         k: columns[k].sign * degrees[columns[k].column] + columns[k].offset_deg for k in order
     }
-    return pd.DataFrame(angles), fs_in, t0
+    return pd.DataFrame(angles)
+
+
+def map_table(
+    source: os.PathLike | str,
+    table: pd.DataFrame,
+    /,
+    *,
+    column_map: Mapping[str, Any],
+    angle_unit: str = "deg",
+) -> pd.DataFrame:
+    """A table already read (one row per frame, the source's column names) mapped as
+    :func:`read_mapped_csv` maps a file: the SPEC §2 columns in degrees. ``source`` names
+    it in errors (a missing column, a bad map entry, an angle out of bounds)."""
+    columns = parse_column_map(source, column_map)
+    factor = unit_factor(source, angle_unit)
+    missing = [(k, m.column) for k, m in columns.items() if m.column not in table.columns]
+    if missing:
+        key, name = missing[0]
+        raise fail(source, f"no column {name!r} (data.importer.column_map.{key})")
+    return _mapped_angles(source, table.reset_index(drop=True), columns, factor, angle_unit)
 
 
 def mapped_columns(
