@@ -45,12 +45,14 @@ def test_set(
     inputs: Sequence[str],
     window: int,
     by: Sequence[str],
+    columns: Mapping[str, Sequence[str]] = INPUT_SETS,
 ) -> TestSet:
-    """Normalise a subject's test movements with its own feature scaling (SPEC §6)."""
+    """Normalise a subject's test movements with its own feature scaling (SPEC §6);
+    ``columns``: the input sets' columns by name (study 1's Table 2.1 by default)."""
     test = add_velocities(test, by=by)
     windows, actual = {}, None
     for n in inputs:
-        seqs = sequences(test, fscale, columns=INPUT_SETS[n], by=by)
+        seqs = sequences(test, fscale, columns=columns[n], by=by)
         windows[n] = make_windows(seqs.inputs, None, window=window)[0]
         actual = np.concatenate(seqs.elbow_deg)
     return TestSet(subject, windows, actual, weights, fscale)

@@ -7,7 +7,7 @@ per model); the data are built once per input set and shared by the methodologie
 import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +50,10 @@ class GridSpec:
     model: Mapping[str, float]
     train: TrainConfig
     trace: tuple[int, str] = (2, "6")  # layers, inputs of the stored test traces
+    columns: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: dict(INPUT_SETS))
+    """the input sets' columns by name (study 1's Table 2.1 unless another study names its own)"""
+    stride: int = 1
+    """train on every ``stride``-th window (1 = all: neighbours share all but one frame)"""
 
     def keys(self) -> list[tuple[str, int, str]]:
         return grid_keys(self.methods, self.layers, self.inputs)
@@ -85,7 +89,7 @@ class SubjectData:
 
 
 def _prepare(train, test, scaling, weights, grid: GridSpec, inputs: str, by_train, by_test):
-    columns = INPUT_SETS[inputs]
+    columns = grid.columns[inputs]
     tr = sequences(train, scaling, columns=columns, by=by_train)
     te = sequences(test, scaling, columns=columns, by=by_test)
     y = {
@@ -128,11 +132,14 @@ def train_subject_grid(
             x, y, train_index = make_windows(
                 data.train.inputs, data.train_targets[name], window=grid.window
             )
+            if grid.stride > 1:
+                keep = slice(None, None, grid.stride)
+                x, y, train_index = (np.ascontiguousarray(a[keep]) for a in (x, y, train_index))
             for layers in grid.layers:
                 stem = model_name(name, layers, inputs)
                 spec = ModelSpec(
                     kind="lstm",
-                    n_inputs=len(INPUT_SETS[inputs]),
+                    n_inputs=len(grid.columns[inputs]),
                     n_outputs=method.n_outputs,
                     num_layers=layers,
                     **grid.model,
@@ -149,7 +156,7 @@ def train_subject_grid(
                         "methodology": name,
                         "layers": layers,
                         "inputs": inputs,
-                        "columns": list(INPUT_SETS[inputs]),
+                        "columns": list(grid.columns[inputs]),
                         "window": grid.window,
                         "best_epoch": result.best_epoch,
                         "feature_scaling": fscale.to_dict("list"),
