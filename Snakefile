@@ -23,6 +23,7 @@ include: "rules/study1.smk"
 include: "rules/study2.smk"
 include: "rules/study3.smk"
 include: "rules/closed_loop.smk"
+include: "rules/real.smk"
 
 
 # Jobs spool their MLflow runs (an MLflow import costs a job more CPU than most jobs' own
@@ -62,3 +63,4 @@ rule all:
         rules.study2.input,
         rules.study3.input,
         rules.closed_loop.input,
+        rules.real.input,

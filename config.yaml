@@ -550,6 +550,98 @@ study3:
       model: "g_6dof"
       # models trained with different seeds in the ensemble export <model>_ensemble.ts; 1 = no ensemble (docs/study3.md: 1, chosen by measurement)
       members: 1
+# the study on real people (UE_ADLdatabase)
+real:
+  # run the study on real people (docs/real_people.md)
+  enabled: true
+  # the shipped UE_ADLdatabase files (relative to the workflow folder)
+  folder: "resources/ue_adl"
+  # UE_ADL subjects in the study; null = all 16 (ADL001-ADL016)
+  subjects: null
+  # SPEC name -> database column, sign, offset (io.mapped); the sh_* are the database's three shoulder angles in its own convention
+  column_map: {"sh_x": {"column": "Shoulder internal-external rotation", "sign": 1, "offset_deg": 0.0}, "sh_y": {"column": "Shoulder flexion-extension", "sign": 1, "offset_deg": 0.0}, "sh_z": {"column": "Shoulder horiz abd-adduction", "sign": 1, "offset_deg": 0.0}, "el_x": {"column": "forearm pronation-supination", "sign": -1, "offset_deg": 0.0}, "el_y": {"column": "elbow flexion-extension", "sign": 1, "offset_deg": 0.0}}
+  # per-subject sign overrides of column_map (ADL009 faced the other way: docs/real_people.md)
+  subject_signs: {"ADL009": {"el_x": 1, "sh_y": -1}}
+  # scapula input columns -> database columns (deg, the database's convention, not SPEC §2 angles)
+  scapula: {"scap_x": "Scap_X", "scap_y": "Scap_Y", "scap_z": "Scap_Z"}
+  # unit of the database angles
+  angle_unit: "deg"
+  # rate of the database's angles, Hz
+  source_fs_hz: 100.0
+  # task sets studied apart (F forward, A across, D drink, C comb)
+  task_sets: {"reaches": ["F", "A"], "all": ["F", "A", "D", "C"]}
+  # input sets by name: the shoulder angles, and with the scapula's
+  input_sets: {"shoulder": ["sh_x", "sh_y", "sh_z"], "scapula": ["sh_x", "sh_y", "sh_z", "scap_x", "scap_y", "scap_z"]}
+  # the synthetic cohort run through the same code beside them (its input sets: those without scapula columns); null = none
+  cohort_protocol: "P1"
+  # trials trained on
+  train_trials: [1, 2, 3]
+  # trials tested on
+  test_trials: [4, 5]
+  # study-1 methodologies compared (names of study1.methodologies)
+  methodologies: ["synergy2", "synergy1", "direct"]
+  # LSTM depth of every model (SPEC §6 transfer: M2)
+  layers: 2
+  # every n-th training window of the personal models (neighbours share 9 of 10 frames; the stage's CPU budget, docs/real_people.md)
+  train_stride: 6
+  # trainer of the personal models (study 1's)
+  training:
+    # maximum epochs (early stopping ends sooner)
+    epochs: 200
+    # windows per step; 0 = full batch
+    batch_size: 128
+    # Adam learning rate
+    learning_rate: 0.003
+    # epochs without validation gain before stop
+    patience: 10
+    # no early stop before this epoch (rides out early bumps)
+    min_epochs: 40
+    # smallest validation-loss gain that counts
+    min_delta: 1e-05
+    # blocks held out for validation (0 = none: all epochs run)
+    val_fraction: 0.2
+    # samples per block of the blocked split
+    val_block: 50
+    # torch threads per job (one job per core)
+    threads: 1
+    # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
+    precision: "auto"
+    # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, 3-5x faster a step); false = the per-tensor loop (docs/training.md)
+    fused_adam: true
+  # leave-one-subject-out generic models
+  generic:
+    # leave-one-subject-out generic models trained, by study-1 methodology (synergy2 in the generalised synergy space = study 3's G-Model)
+    methodologies: ["synergy2", "direct"]
+    # first training trials per task of each other subject (SPEC §8: 1)
+    repetitions: 1
+    # every n-th training window: 15 people's first trials at about a personal model's cost (docs/real_people.md)
+    train_stride: 30
+    # trainer of the generic models (study 3's epoch budget)
+    training:
+      # maximum epochs (early stopping ends sooner)
+      epochs: 40
+      # windows per step; 0 = full batch
+      batch_size: 128
+      # Adam learning rate
+      learning_rate: 0.003
+      # epochs without validation gain before stop
+      patience: 6
+      # no early stop before this epoch (rides out early bumps)
+      min_epochs: 12
+      # smallest validation-loss gain that counts
+      min_delta: 1e-05
+      # blocks held out for validation (0 = none: all epochs run)
+      val_fraction: 0.2
+      # samples per block of the blocked split
+      val_block: 50
+      # torch threads per job (one job per core)
+      threads: 1
+      # training arithmetic: bf16 = mixed precision (bf16 autocast of the forward pass, fp32 weights, loss and validation), fp32 = plain, auto = bf16 where the CPU has AMX (bf16 matrix tiles), else fp32 (docs/training.md)
+      precision: "auto"
+      # Adam as torch's fused CPU kernel, one call for all parameters (the same update up to float rounding, 3-5x faster a step); false = the per-tensor loop (docs/training.md)
+      fused_adam: true
+  # cross-subject reconstructions, as study1.cross_subject.protocols
+  calibrations: ["test", "model", "generic"]
 # tracking
 mlflow:
   # MLflow tracking URI; null = sqlite store results/mlflow/mlflow.db (absolute path), or an http:// tracking server

@@ -137,3 +137,28 @@ def s3_healthy_inputs():
     """The able-bodied subjects' movements and sidecars, named ``healthy_<kind>_<subject>``
     (the amputee's fingertip paths are compared with their average)."""
     return s3_subject_inputs(S3_SUBJECTS, prefix="healthy_")
+
+
+# --- real: input functions (its names and config slices atop rules/real.smk) ------------
+
+
+def real_inputs(cohort, *patterns):
+    """``<name>_<subject>`` -> the file of each pattern (``{subject}`` filled), for every
+    subject of the cohort (a script pairs them by name, never by order)."""
+    return {
+        f"{name}_{s}": pattern.format(cohort=cohort, subject=s)
+        for s in REAL_SUBJECTS[cohort]
+        for name, pattern in patterns
+    }
+
+
+def summarise_real_inputs(wildcards):
+    files = {}
+    for c in REAL_SUBJECTS:
+        files |= real_inputs(
+            c,
+            (f"metrics_{c}", f"{REAL_SUBJECT}/metrics.parquet"),
+            (f"generic_{c}", "results/real/{cohort}/generic/{subject}/metrics.parquet"),
+        )
+        files[f"cross_{c}"] = f"results/real/{c}/cross_subject.parquet"
+    return files

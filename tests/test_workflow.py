@@ -55,6 +55,16 @@ TINY = {
             "animation_fps": 4,
         },
     },
+    "real": {
+        "subjects": ["ADL001", "ADL002"],
+        "task_sets": {"reaches": ["F", "A"]},
+        "input_sets": {"shoulder": ["sh_x", "sh_y", "sh_z"]},
+        "methodologies": ["synergy1", "direct"],
+        "train_trials": [1],  # the tiny P1 cohort has two repetitions per target
+        "test_trials": [2],
+        "training": {"epochs": 2, "min_epochs": 1, "patience": 1},
+        "generic": {"methodologies": ["direct"], "training": {"epochs": 2, "min_epochs": 1}},
+    },
 }
 EXPECTED = {
     "generate_recording": 11,
@@ -85,6 +95,12 @@ EXPECTED = {
     "amputee_live_study3": 1,
     "closed_loop_study3": 1,
     "summarise_closed_loop_study3": 1,
+    "import_real": 2,
+    "cohort_real": 2,
+    "train_real": 4,
+    "generic_real": 4,
+    "cross_subject_real": 2,
+    "summarise_real": 1,
 }
 # nested MLflow runs: one per trained model of the grid jobs
 NESTED = {

@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 
 from synergy_elbow.angles import ANGLE_COLUMNS
 from synergy_elbow.goal import GOAL_COLUMNS
+from synergy_elbow.studies.real.schemas import SCHEMAS as REAL_SCHEMAS
 
 METADATA_KEY = b"synergy_elbow"
 
@@ -716,6 +717,8 @@ SCHEMAS: dict[str, Schema] = {
         ),
     )
 }
+# the study on real people defines its own (studies.real.schemas)
+SCHEMAS |= {name: Schema(name, **spec) for name, spec in REAL_SCHEMAS.items()}
 
 
 def _check(df: pd.DataFrame, schema: Schema, where: str) -> None:
