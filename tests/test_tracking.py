@@ -275,3 +275,17 @@ def test_the_background_flush_logs_while_jobs_run(store, tmp_path, monkeypatch):
     experiment = client.get_experiment_by_name("t-data")
     names = {r.info.run_name for r in client.search_runs([experiment.experiment_id])}
     assert names == {"early", "late"}
+
+
+def test_a_condition_name_mlflow_refuses_is_logged_under_an_accepted_key(store):
+    """Goal-error conditions are named ``<export>@<error>``: MLflow refuses ``@`` in a
+    metric name, so it is logged as ``_`` (the name on disk keeps its ``@``)."""
+    from mlflow.tracking import MlflowClient
+
+    run = tracking.log_run(
+        stage="study3", rule="closed", metrics={"touched.goal_6dof@noise5cm": 7, "touched.g": 5}
+    )
+    metrics = MlflowClient(store).get_run(run).data.metrics
+    assert metrics == {"touched.goal_6dof_noise5cm": 7.0, "touched.g": 5.0}
+    with pytest.raises(ValueError, match="collide"):
+        tracking.log_run(stage="study3", rule="closed", metrics={"a@b": 1, "a_b": 2})

@@ -8,6 +8,7 @@ starts: MLflow's first schema migration is not safe under concurrent processes.
 
 import logging
 import os
+import re
 import sys
 import tempfile
 import time
@@ -184,9 +185,10 @@ def _fill_run(client, run_id: str, record: Mapping[str, Any]) -> None:
     from mlflow.entities import Metric, Param, RunTag
 
     at = int(record["end_ms"])
-    batch_metrics = [Metric(k, float(v), at, 0) for k, v in record["metrics"].items()]
+    # mlflow_key again: a record spooled before the names were mapped is logged too
+    batch_metrics = [Metric(mlflow_key(k), float(v), at, 0) for k, v in record["metrics"].items()]
     for key, points in record.get("series", {}).items():
-        batch_metrics += [Metric(key, float(v), at, int(step)) for step, v in points]
+        batch_metrics += [Metric(mlflow_key(key), float(v), at, int(step)) for step, v in points]
     batch_params = [Param(k, v) for k, v in record["params"].items()]
     for start in range(0, max(len(batch_params), len(batch_metrics), 1), 100):
         _retry(
@@ -403,6 +405,22 @@ def finish_flushing() -> int:
     return flush_spool()
 
 
+_KEY_CHARS = re.compile(r"[^0-9A-Za-z_\-. :/]")
+
+
+def mlflow_key(name: str) -> str:
+    """A metric or parameter name as MLflow accepts it: alphanumerics, ``_ - . : /`` and
+    spaces; any other character (the ``@`` of a goal-error condition) becomes ``_``."""
+    return _KEY_CHARS.sub("_", name)
+
+
+def _keyed(values: Mapping[str, float]) -> dict[str, float]:
+    out = {mlflow_key(k): float(v) for k, v in values.items()}
+    if len(out) != len(values):
+        raise ValueError(f"log_run: metric names collide as MLflow names: {sorted(values)}")
+    return out
+
+
 def log_run(
     *,
     stage: str,
@@ -422,8 +440,10 @@ def log_run(
     record = _record(stage, rule, wildcards)
     record.update(
         params=_flatten(params or {}),
-        metrics={k: float(v) for k, v in (metrics or {}).items()},
-        series={k: [(int(s), float(v)) for s, v in pts] for k, pts in (series or {}).items()},
+        metrics=_keyed(metrics or {}),
+        series={
+            mlflow_key(k): [(int(s), float(v)) for s, v in pts] for k, pts in (series or {}).items()
+        },
         artifacts=[str(p) for p in artifacts],
     )
     record["children"] = [
@@ -431,7 +451,7 @@ def log_run(
             "run_name": child.name,
             "tags": {**record["tags"], **{k: str(v) for k, v in child.tags.items()}},
             "params": _flatten(child.params),
-            "metrics": {k: float(v) for k, v in child.metrics.items()},
+            "metrics": _keyed(child.metrics),
             "artifacts": [str(p) for p in child.artifacts],
         }
         for child in children
