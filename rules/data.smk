@@ -1,5 +1,6 @@
 # Stage data: the embedded synthetic cohort (or a folder of recordings) and its sanity report.
 
+from synergy_elbow.io.ue_adl import MARKER_FILES
 from synergy_elbow.slices import CohortSanitySlice, GenerateRecordingSlice
 
 if SYNTHETIC:
@@ -43,9 +44,16 @@ rule cohort_sanity:
             for k in sessions(p, s)
             if (meta := DATASET.recording(p, s, k).get("meta"))
         ],
+        # issue 27 item 5: the same metrics on real people, where the real study is on
+        real=[
+            str(ROOT / config["real"]["folder"] / f)
+            for f in ("angles.parquet", *MARKER_FILES)
+            if config["real"]["enabled"]
+        ],
         code=script_code("cohort_sanity.py"),
     output:
         metrics="results/data/sanity/metrics.parquet",
+        real="results/data/sanity/real.csv",
         summary_csv="results/data/sanity/summary.csv",
         summary_md=report(
             "results/data/sanity/summary.md",

@@ -101,3 +101,59 @@ def test_cohort_metrics_use_the_pipelines_rate_not_the_recordings(rec) -> None:
     ratio = at_half["peak_speed_m_s"].median() / at_fs["peak_speed_m_s"].median()
     assert rec.meta["fs_hz"] == 120.0
     assert ratio == pytest.approx(1.0, abs=0.03)
+
+
+def _marker_reach(distance_m=0.3, duration_s=0.8, fs=100.0, bow=0.0):
+    """A fingertip marker (mm) at rest, a minimum-jerk reach (bowed sideways by ``bow`` of
+    the distance at mid-path), and rest again."""
+    t = np.arange(0, duration_s + 1.0, 1 / fs)
+    tau = np.clip((t - 0.5) / duration_s, 0, 1)
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    x = 1000 * distance_m * s
+    y = 1000 * bow * distance_m * np.sin(np.pi * s)
+    return pd.DataFrame({"time_s": t, "RFTP_X": x, "RFTP_Y": y, "RFTP_Z": np.zeros_like(t)})
+
+
+def test_real_reach_metrics_of_a_minimum_jerk_marker_reach():
+    from synergy_elbow.sanity_real import real_reach_metrics
+
+    trials = {("R1", "F", 1): _marker_reach(), ("R1", "A", 1): _marker_reach(bow=0.2)}
+    trials[("R1", "D", 1)] = _marker_reach()  # drinking: not a reach, left out
+    m = real_reach_metrics(trials).set_index("task")
+    assert sorted(m.index) == ["A", "F"]
+    assert m.loc["F", "path_ratio"] == pytest.approx(1.0, abs=1e-3)
+    assert m.loc["F", "distance_m"] == pytest.approx(0.3 * 0.99, rel=0.02)  # 10 % window
+    # within 5 %: the 6 Hz low-pass widens the profile's 10 % window a little
+    peak_mean = sanity.minimum_jerk_peak_mean()
+    assert m.loc["F", "peak_mean_ratio"] == pytest.approx(peak_mean, rel=0.05)
+    assert m.loc["F", "peak_speed_m_s"] == pytest.approx(1.875 * 0.3 / 0.8, rel=0.03)
+    assert m.loc["A", "max_deviation_ratio"] == pytest.approx(0.2, rel=0.1)
+    assert m.loc["A", "path_ratio"] > 1.05
+
+
+def test_the_fixed_learner_sees_a_planted_offset_between_people_only_across_them():
+    """Elbow = f(shoulder) + a per-subject offset: within a subject the learner is near
+    exact; across subjects its error is about the offsets' spread."""
+    from synergy_elbow.sanity_real import learner_scores, spread
+
+    rng = np.random.default_rng(0)
+    parts = []
+    for k, offset in enumerate([-10.0, 0.0, 10.0, 5.0]):
+        for rep in range(1, 6):
+            phase = np.linspace(0, 2 * np.pi, 200)  # the same movement, repeated with noise
+            x = np.column_stack([np.sin(phase), np.cos(phase)]) + rng.normal(0, 0.02, (200, 2))
+            y = 30 * np.sin(x[:, 0]) + 20 * x[:, 1] + offset
+            parts.append(
+                pd.DataFrame({"a": x[:, 0], "b": x[:, 1], "y": y}).assign(
+                    subject=f"S{k}", group="F", rank=rep
+                )
+            )
+    scores = learner_scores(pd.concat(parts, ignore_index=True), x=["a", "b"], y="y")
+    by = scores.groupby("split")["rmse_deg"].mean()
+    assert by["within"] < 2.0
+    assert by["across"] > 5.0
+    assert set(scores.groupby("split")["subject"].nunique()) == {4}
+    metrics = pd.DataFrame(
+        {"g": [1, 1, 1, 2, 2], **{m: [1.0, 2.0, 3.0, 5.0, 5.0] for m in sanity.METRICS}}
+    )
+    assert spread(metrics, ["g"])["duration_s"] == pytest.approx(0.5)  # group 2 has 2 only

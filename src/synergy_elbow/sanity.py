@@ -113,7 +113,11 @@ def movement_metrics(
             continue
         start, peak, end = reach_window(speed, pos, i0, i1, threshold=threshold)
         row = {"movement": k, "onset_s": float(b.onset_s), "offset_s": float(b.offset_s)}
-        row |= {c: int(getattr(b, c)) for c in ("target", "repetition") if hasattr(b, c)}
+        row |= {
+            c: int(v) if pd.notna(v := getattr(b, c)) else np.nan
+            for c in ("target", "repetition")
+            if hasattr(b, c)
+        }
         row |= _reach_metrics(pos, speed, start, peak, end, fs)
         row |= {
             f"range_{c}_deg": float(np.ptp(samples[c].to_numpy()[i0:i1]))
@@ -240,7 +244,10 @@ def published_reference(*, threshold: float = 0.10) -> pd.DataFrame:
 def _recording_metrics(movements: pd.DataFrame, meta: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Metrics and speed profiles of one recording from its detected movements."""
     samples = movements.assign(time_s=movements["onset_s"] + movements["time_s"])
-    bounds = samples.groupby("movement").agg(onset_s=("time_s", "min"), offset_s=("time_s", "max"))
+    keys = {k: (k, "first") for k in ("target", "repetition") if k in samples.columns}
+    bounds = samples.groupby("movement").agg(
+        onset_s=("time_s", "min"), offset_s=("time_s", "max"), **keys
+    )
     columns = ["time_s", *[c for c in samples.columns if c[:3] in ("sh_", "el_", "hd_")]]
     samples = samples[columns].reset_index(drop=True)
     bounds = bounds.reset_index()
