@@ -10,7 +10,7 @@ All are scored on the same degrees: activations are reconstructed with a synergy
 (``X = C W^T + mean``), the elbow rows kept and the normalisation undone.
 """
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,10 +20,10 @@ from numpy.typing import NDArray
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.config import MethodologyConfig
 from synergy_elbow.preprocess import (
+    _scaling_of,
     apply_scaling,
     averages_at_rate,
     fit_scaling,
-    invert_scaling,
 )
 from synergy_elbow.studies.study1.names import VELOCITY
 from synergy_elbow.studies.study1.slices import TrainStudy1Slice
@@ -139,13 +139,23 @@ def to_elbow_deg(
     Synergy outputs are reconstructed with the given ``weights`` (for cross-subject tests:
     the test subject's own synergy matrix, SPEC §6) and its ``scaling``.
     """
+    return elbow_decoder(method, weights=weights, scaling=scaling)(prediction)
+
+
+def elbow_decoder(
+    method: Methodology, *, weights: pd.DataFrame, scaling: pd.DataFrame
+) -> Callable[[FloatArray], FloatArray]:
+    """:func:`to_elbow_deg` with its synergy matrix and scaling looked up once (the
+    cross-subject transfer decodes every model's outputs for every test subject)."""
+    center, half = _scaling_of(scaling, list(ELBOW))
     syn = synergy_model(weights, method)
     if syn is None:
-        return invert_scaling(np.asarray(prediction, float), scaling, columns=list(ELBOW))
+        return lambda prediction: np.asarray(prediction, float) * half + center
     dofs = _variant_dofs(weights, method.variant)
-    full = syn.reconstruct(np.asarray(prediction, float))
-    elbow = full[:, [dofs.index(c) for c in ELBOW]]
-    return invert_scaling(elbow, scaling, columns=list(ELBOW))
+    rows = [dofs.index(c) for c in ELBOW]
+    return lambda prediction: (
+        syn.reconstruct(np.asarray(prediction, float))[:, rows] * half + center
+    )
 
 
 def training_averages(averages: pd.DataFrame, /, *, cfg: TrainStudy1Slice) -> pd.DataFrame:

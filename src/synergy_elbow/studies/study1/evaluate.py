@@ -12,8 +12,8 @@ from synergy_elbow.metrics import score, tidy_scores
 from synergy_elbow.studies.study1.data import (
     Methodology,
     add_velocities,
+    elbow_decoder,
     sequences,
-    to_elbow_deg,
 )
 from synergy_elbow.studies.study1.names import INPUT_SETS
 from synergy_elbow.train import (
@@ -105,7 +105,7 @@ def cross_subject(
         if ("generic" in protocols)
         else {}
     )
-    rows = []
+    rows, decoders = [], {}
     for model_subject, files in model_files.items():
         for path in files:
             model, _, extra = load_model(path)
@@ -114,15 +114,21 @@ def cross_subject(
             for t in tests:
                 raw = predict(model, t.windows[extra["inputs"]])
                 for protocol in protocols:
+                    # whose matrix and scaling decode: the key names them (looked up once)
                     if protocol == "test":
-                        weights, scaling = t.weights, t.scaling
+                        weights, scaling, key = t.weights, t.scaling, (t.subject,)
                         if method.variant is None and direct_scaling == "model":
-                            scaling = own
+                            scaling, key = own, (t.subject, str(path))
                     elif protocol == "model":
                         weights, scaling = by_subject[model_subject].weights, own
+                        key = (str(path),)
                     else:
                         weights, scaling = generic[t.subject]
-                    degrees = to_elbow_deg(raw, method, weights=weights, scaling=scaling)
+                        key = (t.subject,)
+                    key = (protocol, method.name, *key)
+                    if key not in decoders:
+                        decoders[key] = elbow_decoder(method, weights=weights, scaling=scaling)
+                    degrees = decoders[key](raw)
                     ids = {
                         "test_subject": t.subject,
                         "model_subject": model_subject,
