@@ -583,7 +583,7 @@ real:
   # LSTM depth of every model (SPEC §6 transfer: M2)
   layers: 2
   # every n-th training window of the personal models (neighbours share 9 of 10 frames; the stage's CPU budget, docs/real_people.md)
-  train_stride: 6
+  train_stride: 8
   # trainer of the personal models (study 1's)
   training:
     # maximum epochs (early stopping ends sooner)
@@ -615,7 +615,7 @@ real:
     # first training trials per task of each other subject (SPEC §8: 1)
     repetitions: 1
     # every n-th training window: 15 people's first trials at about a personal model's cost (docs/real_people.md)
-    train_stride: 30
+    train_stride: 40
     # trainer of the generic models (study 3's epoch budget)
     training:
       # maximum epochs (early stopping ends sooner)

@@ -130,7 +130,7 @@ def test_the_generic_models_leave_their_test_subject_out(tmp_path):
     assert scaling.loc["el_y", "half_range_deg"] == pytest.approx(half)
     assert set(out["metrics"]["subject"]) == {"S3"}
     assert (tmp_path / "reaches_direct_M2_Ishoulder.pt").is_file()
-    assert TrainRealSlice.of(tiny(), cohort=DATABASE)["train_stride"] == 6
+    assert TrainRealSlice.of(tiny(), cohort=DATABASE)["train_stride"] == 8
 
 
 def planned(workdir, configfile) -> dict[str, int]:

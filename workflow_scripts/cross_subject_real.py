@@ -9,8 +9,7 @@ from pathlib import Path
 
 from synergy_elbow.logs import configure_logging
 from synergy_elbow.studies.real.slices import CrossRealSlice
-from synergy_elbow.studies.real.stats import rmse_means
-from synergy_elbow.studies.real.study import cross_subject_real
+from synergy_elbow.studies.real.study import cross_subject_real, rmse_means
 from synergy_elbow.tables import read_table, write_table
 from synergy_elbow.tracking import log_run, run_script
 

@@ -847,7 +847,7 @@ class RealGenericConfig(_Strict):
         1, ge=1, description="first training trials per task of each other subject (SPEC §8: 1)"
     )
     train_stride: int = Field(
-        30,
+        40,
         ge=1,
         description="every n-th training window: 15 people's first trials at about a "
         "personal model's cost (docs/real_people.md)",
@@ -912,7 +912,7 @@ class RealConfig(_Strict):
     )
     layers: int = Field(2, ge=1, description="LSTM depth of every model (SPEC §6 transfer: M2)")
     train_stride: int = Field(
-        6,
+        8,
         ge=1,
         description="every n-th training window of the personal models (neighbours share 9 "
         "of 10 frames; the stage's CPU budget, docs/real_people.md)",

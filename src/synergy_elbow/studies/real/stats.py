@@ -2,7 +2,7 @@
 numbered tables per cohort, task set and input set, the overview of every evaluation, and
 the summary that puts the database's numbers beside the synthetic cohort's."""
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import pandas as pd
 
@@ -18,13 +18,6 @@ from synergy_elbow.studies.study1.stats import (
 )
 
 Result = Mapping[str, pd.DataFrame]
-
-
-def rmse_means(table: pd.DataFrame, by: Sequence[str]) -> dict[str, float]:
-    """Mean RMSE (deg) per combination of ``by``, keyed ``rmse_deg.<values>`` (MLflow)."""
-    rmse = mean_rmse_rows(table).groupby(list(by))["value"].mean()
-    keys = [k if isinstance(k, tuple) else (k,) for k in rmse.index]
-    return {"rmse_deg." + ".".join(map(str, k)): float(v) for k, v in zip(keys, rmse, strict=True)}
 
 
 def loso_rows(generic: pd.DataFrame, *, tasks: str, inputs: str) -> pd.DataFrame:
@@ -125,6 +118,10 @@ def real_tables(
     return tables, all_sets, "\n".join(text) + "\n"
 
 
+def _p(p: float) -> str:
+    return "< 0.001" if p < 0.001 else f"= {p:.3g}"
+
+
 def contrast(result: Result) -> tuple[str, str]:
     """Who wins one comparison, and the sentence: the lowest mean, and whether Tukey HSD
     separates it from the best of the other family (synergy-space against direct)."""
@@ -135,7 +132,7 @@ def contrast(result: Result) -> tuple[str, str]:
     anova = result["anova"].loc["between"]
     tukey = result["tukey"]
     words = ", ".join(f"{g} {v:.2f}°" for g, v in desc.items())
-    words += f"; F = {anova['f']:.2f}, p = {anova['p']:.3g}"
+    words += f"; F = {anova['f']:.2f}, p {_p(anova['p'])}"
     if rival is None:
         return best, words
     pair = tukey[
@@ -143,7 +140,7 @@ def contrast(result: Result) -> tuple[str, str]:
         | ((tukey["group_1"] == rival) & (tukey["group_2"] == best))
     ]
     p, reject = float(pair["p_adj"].iloc[0]), bool(pair["reject"].iloc[0])
-    words += f"; Tukey {best} vs {rival}: p = {p:.3g}"
+    words += f"; Tukey {best} vs {rival}: p {_p(p)}"
     winner = ("synergy" if best != "direct" else "direct") if reject else "neither"
     return winner, words
 
@@ -165,7 +162,8 @@ def _cell(row: pd.Series | None) -> str:
 
 def _side_by_side(overview: pd.DataFrame, cohort: str | None) -> list[str]:
     lines = [
-        "| task set | inputs | evaluation | methodology | real people | synthetic cohort |",
+        "| task set | inputs | evaluation | methodology | real people | synthetic cohort "
+        "(its targets, same inputs) |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     keys = ["inputs", "evaluation", "methodology"]

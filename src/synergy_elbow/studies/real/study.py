@@ -9,11 +9,12 @@ on a cohort's trials, through study 1's own trainer and transfer code.
   generalised synergy space, scored on the left-out subject's test trials.
 """
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import pandas as pd
 
+from synergy_elbow.metrics import mean_rmse_rows
 from synergy_elbow.studies.real.data import (
     first_trials,
     pooled_space,
@@ -177,3 +178,10 @@ def cross_subject_real(
         parts.append(table.assign(tasks=tasks))
     cohort = str(next(iter(movements.values()))["protocol"].iloc[0])
     return pd.concat(parts, ignore_index=True).assign(cohort=cohort)
+
+
+def rmse_means(table: pd.DataFrame, by: Sequence[str]) -> dict[str, float]:
+    """Mean RMSE (deg) per combination of ``by``, keyed ``rmse_deg.<values>`` (MLflow)."""
+    rmse = mean_rmse_rows(table).groupby(list(by))["value"].mean()
+    keys = [k if isinstance(k, tuple) else (k,) for k in rmse.index]
+    return {"rmse_deg." + ".".join(map(str, k)): float(v) for k, v in zip(keys, rmse, strict=True)}
