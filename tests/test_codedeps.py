@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from workflow_helpers import ROOT, rule_blocks, rule_scripts
 
-from synergy_elbow.codedeps import import_closure
+from synergy_elbow.codedeps import PLUMBING, import_closure, is_plumbing, module_name
 
 PKG = ROOT / "src" / "synergy_elbow"
 
@@ -62,4 +62,31 @@ def test_closure_holds_every_module_the_script_really_loads(script):
     loaded = {Path(p).resolve() for p in json.loads(done.stdout.strip().splitlines()[-1])}
     static = set(import_closure(path, PKG))
     assert loaded, script
-    assert loaded <= static, sorted(map(str, loaded - static))
+    science = {p for p in loaded if not is_plumbing(module_name(p, PKG.resolve()))}
+    assert science != loaded  # the scripts do load the plumbing, which the closure leaves out
+    # what only the plumbing imports (the config's cohort parameters, the schemas) is not
+    # the script's science either
+    plumbing = set()
+    slices = [PKG / "slices.py", *PKG.glob("*/slices.py"), *PKG.glob("studies/*/slices.py")]
+    for path in [*(PKG / f"{name}.py" for name in PLUMBING), *slices]:
+        plumbing |= set(import_closure(path, PKG, follow_plumbing=True))
+    missing = science - static - plumbing
+    assert not missing, sorted(map(str, missing))
+
+
+def test_no_closure_holds_the_plumbing_and_the_cohort_is_only_where_it_is_used():
+    """Every plumbing module exists, none is in any script's closure; the cohort generator
+    is in the closures of the rules that simulate people, not in the others' (issue 28: it
+    came into every closure through the config)."""
+    for name in PLUMBING:
+        assert (PKG / f"{name}.py").is_file(), name
+    recording = (PKG / "cohort" / "recording.py").resolve()
+    with_cohort = set()
+    for script in sorted((ROOT / "workflow_scripts").glob("*.py")):
+        closure = import_closure(script, PKG)
+        names = {module_name(p, PKG.resolve()) for p in closure}
+        assert not {n for n in names if is_plumbing(n)}, script.name
+        if recording in closure:
+            with_cohort.add(script.name)
+    assert {"generate_recording.py", "closed_loop_study3.py"} <= with_cohort
+    assert not {"train_study1.py", "preprocess_recording.py", "export_study3.py"} & with_cohort

@@ -48,6 +48,7 @@ TINY = {
         "network": {"conv_channels": 8, "lstm_hidden": 16},
         "training": {"epochs": 4, "min_epochs": 1, "patience": 2},
         "live": {"ensemble": {"members": 3}},
+        "goal_errors": {"noise5cm": {"sd_cm": 5.0}},  # one of the three defaults: time
         "closed_loop": {
             "time_limit_s": 3.0,
             "return_limit_s": 1.0,
@@ -82,14 +83,14 @@ EXPECTED = {
     "statistics_study2": 1,
     "train_pmodels_study3": 2,
     "generic_data_study3": 1,
-    "train_generic_study3": 2,
+    "train_generic_study3": 3,
     "evaluate_study3": 1,
     "amputee_study3": 1,
     "export_study3": 1,
     "summarise_study3": 1,
     "live_movements_study3": 2,
     "live_generic_data_study3": 1,
-    "train_live_generic_study3": 2,
+    "train_live_generic_study3": 3,
     "train_member_study3": 2,
     "live_study3": 1,
     "amputee_live_study3": 1,
@@ -106,8 +107,8 @@ EXPECTED = {
 NESTED = {
     "train_study1": 3 * 2 * 2,
     "train_pmodels_study3": 2,
-    "train_generic_study3": 2,
-    "train_live_generic_study3": 2,
+    "train_generic_study3": 3,
+    "train_live_generic_study3": 3,
 }
 
 
@@ -264,9 +265,9 @@ def test_a_study_has_no_jobs_without_its_protocol(tmp_path, study, protocol):
 def test_tables_and_summary_are_sane(ran):
     study = ran / "results/study3"
     metrics = pd.read_parquet(study / "evaluation/metrics.parquet")
-    assert set(metrics["kind"]) == {"p", "g", "gavg"}
+    assert set(metrics["kind"]) == {"p", "g", "gavg", "goal"}
     pmodels = {f"p_{i}_{s}" for i in ("3dof", "6dof") for s in ("S01", "S02")}
-    generic = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof"}
+    generic = {f"{k}_{i}" for k in ("g", "gavg", "goal") for i in ("3dof", "6dof")}
     assert set(metrics["model"]) == pmodels | generic
     assert set(metrics["test_subject"]) == {"S01", "S02"}
     rmse = metrics[metrics["metric"] == "rmse_deg"]["value"]
@@ -283,7 +284,11 @@ def test_tables_and_summary_are_sane(ran):
     assert "synthetic" in summary and "23.24 %" in summary and "amputee" in summary
     assert "Through the live path" in summary and "delay" in summary
     cases = pd.read_parquet(study / "live/cases.parquet")
-    assert sorted(set(cases["case"])) == ["a", "b", "c"] and len(cases) == 3 * 4
+    assert sorted(set(cases["case"])) == ["a", "b", "c"] and len(cases) == 3 * 6
+    goal = pd.read_parquet(study / "evaluation/goal_errors.parquet")
+    assert set(goal["model"]) == {"goal_3dof", "goal_6dof"}
+    assert set(goal["error"]) == {"exact", "noise5cm"} and np.isfinite(goal["rmse_deg"]).all()
+    assert "## Goal models" in summary
     assert np.isfinite(cases["rmse_deg"]).all() and (cases["rmse_deg"] > 0).all()
     live_touch = pd.read_parquet(study / "live/amputee/A01/touch.parquet")
     assert set(live_touch["model"]) == generic | {"g_6dof_ensemble"}  # the export names
@@ -303,7 +308,8 @@ def test_closed_loop_stage_writes_its_episodes_and_animation(ran):
     need = {"condition", "subject", "target", "repetition", "touched", "movement_time_s"}
     compensation = {"shoulder_excursion_deg", "trunk_excursion_deg", "shoulder_displacement_cm"}
     assert need | compensation | {"block"} <= set(episodes.columns)
-    exports = {"g_3dof", "g_6dof", "gavg_3dof", "gavg_6dof", "g_6dof_ensemble"}
+    exports = {f"{k}_{i}" for k in ("g", "gavg", "goal") for i in ("3dof", "6dof")}
+    exports |= {"g_6dof_ensemble", "goal_3dof@noise5cm", "goal_6dof@noise5cm"}
     assert set(episodes["condition"]) == {"intact", "oracle", "locked", "compensation"} | exports
     assert set(episodes["subject"]) == {"A01"}  # the tiny config simulates one user
     per = episodes.groupby("condition").size()
@@ -430,6 +436,21 @@ def test_a_deep_module_change_reruns_exactly_the_rules_that_import_it(ran):
     assert planned(ran) == {}
 
 
+def test_a_plumbing_change_reruns_nothing(ran):
+    """The job server, the logging set-up and table I/O are plumbing (codedeps.PLUMBING):
+    in no rule's code inputs, so a change to them re-runs no job."""
+    package = ROOT / "src" / "synergy_elbow"
+    modules = [package / f"{m}.py" for m in ("jobserver", "logs", "tables")]
+    originals = [m.read_bytes() for m in modules]
+    try:
+        for module, original in zip(modules, originals, strict=True):
+            module.write_bytes(original + b"\n\n# a changed line\n")
+        assert planned(ran) == {}
+    finally:
+        for module, original in zip(modules, originals, strict=True):
+            module.write_bytes(original)
+
+
 def test_a_new_p3_subject_reruns_only_its_jobs_and_the_aggregates(ran):
     changed = validate_config(TINY)
     changed["data"]["synthetic"]["subjects"]["P3"] += 1
@@ -447,9 +468,9 @@ def test_a_new_p3_subject_reruns_only_its_jobs_and_the_aggregates(ran):
         "cohort_sanity": 1,
         "summarise_synergies": 1,
         "generic_data_study3": 1,
-        "train_generic_study3": 2,
+        "train_generic_study3": 3,
         "live_generic_data_study3": 1,
-        "train_live_generic_study3": 2,
+        "train_live_generic_study3": 3,
         "train_member_study3": 2,
         "evaluate_study3": 1,
         "amputee_study3": 1,
