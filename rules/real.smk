@@ -181,7 +181,11 @@ rule summarise_real:
         code=script_code("summarise_real.py"),
     output:
         **table_outputs("results/real/tables", REAL_TABLES),
-        markdown="results/real/tables/tables.md",
+        markdown=as_report(
+            "results/real/tables/tables.md",
+            caption="../report/real_tables.rst",
+            category="Real people",
+        ),
         summary=as_report(
             "results/real/summary.md",
             caption="../report/real_summary.rst",

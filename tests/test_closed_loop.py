@@ -23,7 +23,7 @@ from synergy_elbow.closed_loop.slices import (
 )
 from synergy_elbow.closed_loop.user import make_user
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.config import ClosedLoopConfig, validate_config
+from synergy_elbow.config import ClosedLoopConfig, GoalErrorConfig, validate_config
 from synergy_elbow.models import ModelSpec, build_model
 from synergy_elbow.realtime.export import export_torchscript, load_realtime
 from synergy_elbow.tables import validate
@@ -189,6 +189,10 @@ def test_closed_loop_slices_hold_the_configs_values(cls):
         "radius_m": config["study3"]["touch_radius_m"],
         "animation_fps": 20,
         "closed_loop": {k: v for k, v in dict(loop).items() if k in EpisodeConfig.model_fields},
+        "goal_errors": {
+            k: GoalErrorConfig.model_validate(v)
+            for k, v in config["study3"]["goal_errors"].items()
+        },
     }
     for name in cls.model_fields:
         value = getattr(cfg, name)

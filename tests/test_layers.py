@@ -21,6 +21,15 @@ ALLOWED = {
     ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.simulate"),
     ("synergy_elbow.studies.study3.live", "synergy_elbow.realtime.export"),
     ("synergy_elbow.studies.study3.evaluate", "synergy_elbow.realtime.export"),
+    # the study on real people runs study 1's comparison and study 3's generic model
+    ("synergy_elbow.studies.real.data", "synergy_elbow.studies.study3.data"),
+    ("synergy_elbow.studies.real.names", "synergy_elbow.studies.study1.names"),
+    ("synergy_elbow.studies.real.stats", "synergy_elbow.studies.study1.stats"),
+    ("synergy_elbow.studies.real.study", "synergy_elbow.studies.study1.data"),
+    ("synergy_elbow.studies.real.study", "synergy_elbow.studies.study1.evaluate"),
+    ("synergy_elbow.studies.real.study", "synergy_elbow.studies.study1.train"),
+    # the table schemas are assembled in tables; the real study's live with it
+    ("synergy_elbow.tables", "synergy_elbow.studies.real.schemas"),
 }
 
 

@@ -8,10 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from synergy_elbow import tracking
+from synergy_elbow import sanity, tracking
 from synergy_elbow.cohort import CohortConfig, generate_recording
 from synergy_elbow.config import validate_config
 from synergy_elbow.io import write_recording
+from synergy_elbow.io.ue_adl import MARKER_FILES
 from synergy_elbow.slices import (
     AverageMovementsSlice,
     FitSynergiesSlice,
@@ -165,10 +166,17 @@ def test_cohort_sanity_script_reports_every_metric_and_joint(tmp_path, recording
         "summary_csv": str(tmp_path / "s.csv"),
         "summary_md": str(tmp_path / "s.md"),
         "figure": str(tmp_path / "f.png"),
+        "real": str(tmp_path / "real.csv"),
     }
+    shipped = Path(__file__).resolve().parents[1] / "resources" / "ue_adl"
+    real = [str(shipped / f) for f in ("angles.parquet", *MARKER_FILES)]
     job = smk(
         tmp_path,
-        input={"movements": [str(movements)], "meta": [str(recording.with_suffix(".json"))]},
+        input={
+            "movements": [str(movements)],
+            "meta": [str(recording.with_suffix(".json"))],
+            "real": real,
+        },
         output=out,
         params={"cfg": {"fs_hz": 120.0}, "without_elbow": {"P3/A01": "amputee in its sidecar"}},
     )
@@ -177,5 +185,7 @@ def test_cohort_sanity_script_reports_every_metric_and_joint(tmp_path, recording
     for needle in ("duration_s", "peak_speed_m_s", "path_ratio", "rom_el_y_deg", "Atkeson"):
         assert needle in text
     assert "- P3/A01: amputee in its sidecar" in text  # the subjects left out, and why
+    assert "## Against real people" in text and "| real reaches | 16 |" in text
+    assert set(pd.read_csv(out["real"])["metric"]) == set(sanity.METRICS)
     assert len(pd.read_csv(out["summary_csv"])) == 5
     assert Path(out["figure"]).stat().st_size > 10_000

@@ -107,8 +107,8 @@ EXPECTED = {
 NESTED = {
     "train_study1": 3 * 2 * 2,
     "train_pmodels_study3": 2,
-    "train_generic_study3": 3,
-    "train_live_generic_study3": 3,
+    "train_generic_study3": 2,
+    "train_live_generic_study3": 2,
 }
 
 

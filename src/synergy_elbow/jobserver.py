@@ -180,15 +180,14 @@ _ENTRY = "import sys; from synergy_elbow import jobserver; sys.exit(jobserver.ma
 
 def preload_modules(scripts: Path) -> list[str]:
     """The libraries, and every package module the rule scripts in ``scripts`` can run
-    (``codedeps.import_closure``, which the Snakefile has already computed for the rules'
-    code inputs)."""
+    (``codedeps.import_closure`` with the plumbing, which the rules' code inputs leave out)."""
     from synergy_elbow.codedeps import import_closure, module_name
 
     root = Path(__file__).resolve().parent
     names = {
         module_name(path, root)
         for script in sorted(scripts.glob("*.py"))
-        for path in import_closure(script, root)
+        for path in import_closure(script, root, follow_plumbing=True)  # all Python loads
     }
     return [*LIBRARIES, *sorted(names - {__name__})]
 
