@@ -190,8 +190,7 @@ def test_closed_loop_slices_hold_the_configs_values(cls):
         "animation_fps": 20,
         "closed_loop": {k: v for k, v in dict(loop).items() if k in EpisodeConfig.model_fields},
         "goal_errors": {
-            k: GoalErrorConfig.model_validate(v)
-            for k, v in config["study3"]["goal_errors"].items()
+            k: GoalErrorConfig.model_validate(v) for k, v in config["study3"]["goal_errors"].items()
         },
     }
     for name in cls.model_fields:
