@@ -1059,11 +1059,6 @@ def load_config(path: str | Path) -> dict[str, Any]:
         return validate_config(yaml.safe_load(fh) or {})
 
 
-def json_schema() -> dict[str, Any]:
-    """The JSON schema of the configuration (for docs and editors)."""
-    return Config.model_json_schema()
-
-
 def _yaml_value(value: Any) -> str:
     import json
 
