@@ -430,10 +430,10 @@ def test_a_goal_model_is_streamed_the_target_from_the_moving_shoulder(user, tmp_
     from synergy_elbow.closed_loop.sim import LivePredictor
     from synergy_elbow.closed_loop.user import UPRIGHT
     from synergy_elbow.goal import VisionGoal
-    from synergy_elbow.realtime.live import LiveConfig
+    from synergy_elbow.realtime.live import LiveRules
 
     module, meta = _goal_export(tmp_path)
-    predictor = LivePredictor(module, meta, LiveConfig(filter=False), noise_deg=2.0)
+    predictor = LivePredictor(module, meta, LiveRules(filter=False), noise_deg=2.0)
     predictor.aim(user, 4, np.random.default_rng(0))
     predictor.reset(np.random.default_rng(1))
     shoulder, _ = user.rest()
@@ -449,7 +449,7 @@ def test_a_goal_model_is_streamed_the_target_from_the_moving_shoulder(user, tmp_
     # a point of the thorax stays the same goal however the trunk turns
     p = np.array([0.3, 0.1, 0.2])
     np.testing.assert_allclose(user.goal_cm(user.to_world(p, lean), lean), user.goal_cm(p, UPRIGHT))
-    off = LivePredictor(module, meta, LiveConfig(), 0.0, VisionGoal(sd_cm=5.0))
+    off = LivePredictor(module, meta, LiveRules(), 0.0, VisionGoal(sd_cm=5.0))
     off.aim(user, 4, np.random.default_rng(0))
     error = np.linalg.norm(user.goal_cm(off.point, UPRIGHT) - user.goal_cm(target, UPRIGHT))
     assert 0 < error < 30
@@ -494,14 +494,14 @@ def test_the_warm_up_without_answers_leaves_every_answer_exact(user, tmp_path):
     """The warm-up at rest skips the network on all but its last frame: the filter, the
     window and the frame rules see every frame, so every answer after is bit-identical."""
     from synergy_elbow.closed_loop.sim import LivePredictor
-    from synergy_elbow.realtime.live import LiveConfig
+    from synergy_elbow.realtime.live import LiveRules
 
     module, meta = _goal_export(tmp_path)
     shoulder, _ = user.rest()
     head = user.head(None)
     runs = []
     for skip in (False, True):
-        p = LivePredictor(module, meta, LiveConfig(), noise_deg=0.5)
+        p = LivePredictor(module, meta, LiveRules(), noise_deg=0.5)
         p.aim(user, 2, np.random.default_rng(0))
         p.reset(np.random.default_rng(3))
         out = [p(shoulder, head, None, answer=not skip or k == 59) for k in range(60)]

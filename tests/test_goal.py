@@ -15,7 +15,7 @@ from synergy_elbow.goal import (
     neighbour,
     with_goal,
 )
-from synergy_elbow.realtime.live import LiveConfig
+from synergy_elbow.realtime.live import LiveRules
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor, goal_indices
 from synergy_elbow.realtime.protocol import Frame, FrameError, format_frame, parse_frame
 
@@ -103,7 +103,7 @@ COLUMNS = ["sh_x", "sh_y", "sh_z", *GOAL_COLUMNS]
 
 def _handler(**cfg):
     predictor = Predictor(None, n_inputs=6, window=4, goal=goal_indices(COLUMNS))
-    return FrameHandler(predictor, LiveConfig(**cfg))
+    return FrameHandler(predictor, LiveRules(**cfg))
 
 
 def test_the_live_path_filters_the_angles_but_passes_the_goal_as_sent():
@@ -135,7 +135,7 @@ def test_a_goal_out_of_bounds_missing_or_not_finite_is_a_bad_frame():
 
 def test_a_goal_bound_must_be_finite():
     with pytest.raises(ValueError, match="goal_bound_cm"):
-        LiveConfig(goal_bound_cm=float("inf"))
+        LiveRules(goal_bound_cm=float("inf"))
 
 
 def test_goal_data_names_the_sidecar_that_lacks_targets(tmp_path):

@@ -21,7 +21,7 @@ from synergy_elbow.realtime.export import (
     load_realtime,
     save_realtime_source,
 )
-from synergy_elbow.realtime.live import CausalLowpass, LiveConfig, group_delay_ms, live_config
+from synergy_elbow.realtime.live import CausalLowpass, LiveRules, group_delay_ms, live_config
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import (
     Frame,
@@ -319,7 +319,7 @@ def test_a_bad_output_re_initialises_the_window_and_filter(models):
 def test_the_input_bound_must_be_finite():
     for bound in (math.inf, math.nan, 0.0):
         with pytest.raises(ValueError, match="input_bound_deg"):
-            LiveConfig(input_bound_deg=bound)
+            LiveRules(input_bound_deg=bound)
 
 
 @pytest.mark.parametrize(
@@ -383,7 +383,7 @@ def test_config_and_cli_switch_the_filter_off(models):
     args = parser().parse_args(["serve", "--model", "m.ts", "--no-filter", "--rom-el-y", "5,90"])
     cfg = live_config(meta, **_live_overrides(args))
     assert cfg.filter is False and cfg.rom_deg["el_y"] == (5.0, 90.0)
-    assert cfg.rom_deg["el_x"] == LiveConfig().rom_deg["el_x"]
+    assert cfg.rom_deg["el_x"] == LiveRules().rom_deg["el_x"]
 
 
 # --- loopback: kernel drops and the fuzz -------------------------------------------------------
@@ -657,7 +657,7 @@ def test_live_movements_carry_the_causally_filtered_inputs():
         }
     )
     np.testing.assert_array_equal(frame_index(recording, movements, fs_hz=120.0), rows)
-    live = live_movements(movements, recording, columns=COLUMNS, rules=LiveConfig())
+    live = live_movements(movements, recording, columns=COLUMNS, rules=LiveRules())
     causal = butterworth_lowpass(raw, cutoff_hz=10.0, order=6, fs_hz=120.0, zero_phase=False)
     np.testing.assert_allclose(live[COLUMNS].to_numpy(), causal[rows], atol=1e-9)
     assert (live["el_x"] == 5.0).all() and (live["el_y"] == 6.0).all()

@@ -28,7 +28,7 @@ from synergy_elbow.realtime.export import (
     output_map,
     save_realtime_source,
 )
-from synergy_elbow.realtime.live import LiveConfig
+from synergy_elbow.realtime.live import LiveRules
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor
 from synergy_elbow.realtime.protocol import (
     Frame,
@@ -107,7 +107,7 @@ def _offline_deg(net, syn: Synergies, movement: np.ndarray, *, causal: bool = Tr
 
 
 def _handler(exported, **live) -> FrameHandler:
-    return FrameHandler(Predictor(exported["module"], n_inputs=3, window=10), LiveConfig(**live))
+    return FrameHandler(Predictor(exported["module"], n_inputs=3, window=10), LiveRules(**live))
 
 
 # --- protocol ----------------------------------------------------------------------------------

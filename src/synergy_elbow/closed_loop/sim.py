@@ -42,7 +42,7 @@ from synergy_elbow.closed_loop.user import (
     min_jerk,
 )
 from synergy_elbow.goal import GOAL_COLUMNS, VisionGoal
-from synergy_elbow.realtime.live import LiveConfig
+from synergy_elbow.realtime.live import LiveRules
 from synergy_elbow.realtime.predictor import FrameHandler, Predictor, goal_indices
 from synergy_elbow.realtime.protocol import Frame
 
@@ -173,7 +173,7 @@ class LivePredictor:
     noise) in the model's column order, one frame per call."""
 
     def __init__(
-        self, module, meta, cfg: LiveConfig, noise_deg: float, vision: VisionGoal | None = None
+        self, module, meta, cfg: LiveRules, noise_deg: float, vision: VisionGoal | None = None
     ):
         self.columns = list(meta["columns"])
         members = int(meta.get("members", 1))

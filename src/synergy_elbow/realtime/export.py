@@ -227,7 +227,7 @@ def export_torchscript(
     inside the archive. Written atomically (temporary file + ``os.replace``). ``quantize``:
     int8 dynamic quantisation (:func:`quantize_int8`); off by default, so that the export
     predicts what the offline evaluation scored. ``live``: the live path's rules stored with
-    the model (``live.LiveConfig`` fields: the filter design, range of motion, unsure
+    the model (``live.LiveRules`` fields: the filter design, range of motion, unsure
     threshold), which the service applies unless told otherwise.
     """
     module, meta = _realtime_of(model_path, quantize)

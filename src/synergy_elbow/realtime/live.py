@@ -4,7 +4,7 @@ The models learn from low-passed angles (SPEC §4), so the live path low-passes 
 angle too, but causally (a goal model's goal columns are not measured signals and are not
 filtered, as in training): a frame's filtered value depends only on it and the frames before
 it (:class:`CausalLowpass`, the same Butterworth design as ``preprocess.butterworth_lowpass``,
-its state carried frame to frame). :class:`LiveConfig` holds every rule the service applies
+its state carried frame to frame). :class:`LiveRules` holds every rule the service applies
 (filter, physiological input bound, the elbow's range of motion, sequence-jump limits, the
 ensemble's ``unsure`` threshold); :func:`live_config` builds it from an exported model's
 metadata, so the service and the offline replay (``realtime.simulate``) agree by construction.
@@ -26,7 +26,7 @@ DEFAULT_ROM_DEG = {"el_x": (-80.0, 80.0), "el_y": (0.0, 150.0)}
 
 
 @dataclass(frozen=True)
-class LiveConfig:
+class LiveRules:
     """The live path's frame rules (docs/realtime.md, "Bad frames"); units in the names."""
 
     filter: bool = True
@@ -55,19 +55,19 @@ class LiveConfig:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.input_bound_deg) and self.input_bound_deg > 0):
             raise ValueError(
-                f"LiveConfig: input_bound_deg must be finite and > 0, got {self.input_bound_deg}"
+                f"LiveRules: input_bound_deg must be finite and > 0, got {self.input_bound_deg}"
             )
         if not (math.isfinite(self.goal_bound_cm) and self.goal_bound_cm > 0):
             raise ValueError(
-                f"LiveConfig: goal_bound_cm must be finite and > 0, got {self.goal_bound_cm}"
+                f"LiveRules: goal_bound_cm must be finite and > 0, got {self.goal_bound_cm}"
             )
         if self.max_jump < 1 or self.resync_frames < 1:
-            raise ValueError("LiveConfig: max_jump and resync_frames must be >= 1")
+            raise ValueError("LiveRules: max_jump and resync_frames must be >= 1")
         for name, (lo, hi) in self.rom_deg.items():
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ValueError(f"LiveConfig: rom_deg[{name!r}] must be finite lo < hi")
+                raise ValueError(f"LiveRules: rom_deg[{name!r}] must be finite lo < hi")
         if not self.unsure_sd_deg > 0:  # NaN fails too; inf is "never"
-            raise ValueError(f"LiveConfig: unsure_sd_deg must be > 0, got {self.unsure_sd_deg}")
+            raise ValueError(f"LiveRules: unsure_sd_deg must be > 0, got {self.unsure_sd_deg}")
 
     def rom(self, outputs: list[str]) -> tuple[FloatArray, FloatArray]:
         """Lower and upper range-of-motion bounds of ``outputs`` (±inf where none is set)."""
@@ -76,13 +76,13 @@ class LiveConfig:
         return lo, hi
 
 
-def live_config(meta: Mapping, **overrides: object) -> LiveConfig:
+def live_config(meta: Mapping, **overrides: object) -> LiveRules:
     """The rules for an exported model: its ``live`` metadata (filter design, ROM, the
     unsure threshold; ``export.live_meta``), then ``overrides`` (None values ignored)."""
     stored = dict(meta.get("live", {}))
     if "rom_deg" in stored:
         stored["rom_deg"] = {k: tuple(v) for k, v in stored["rom_deg"].items()}
-    cfg = LiveConfig(**stored)
+    cfg = LiveRules(**stored)
     given = {k: v for k, v in overrides.items() if v is not None}
     if "rom_deg" in given:  # a range given for one output keeps the other's
         given["rom_deg"] = {**cfg.rom_deg, **dict(given["rom_deg"])}

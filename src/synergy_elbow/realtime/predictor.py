@@ -37,7 +37,7 @@ import torch
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.realtime.live import CausalLowpass, LiveConfig
+from synergy_elbow.realtime.live import CausalLowpass, LiveRules
 from synergy_elbow.realtime.protocol import Frame, FrameError
 
 FloatArray = NDArray[np.float64]
@@ -140,12 +140,12 @@ class FrameHandler:
     def __init__(
         self,
         predictor: Predictor,
-        cfg: LiveConfig | None = None,
+        cfg: LiveRules | None = None,
         *,
         outputs: tuple[str, ...] = ELBOW,
     ) -> None:
         self.predictor = predictor
-        self.cfg = cfg or LiveConfig()
+        self.cfg = cfg or LiveRules()
         self.rom_lo, self.rom_hi = self.cfg.rom(list(outputs))
         goal = np.zeros(predictor.n_inputs, dtype=bool)
         goal[list(predictor.goal)] = True

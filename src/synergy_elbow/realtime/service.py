@@ -34,7 +34,7 @@ from synergy_elbow.angles import ELBOW
 from synergy_elbow.io.skeleton import JointNames
 from synergy_elbow.realtime.axis_stream import AxisBvhStream
 from synergy_elbow.realtime.export import load_realtime
-from synergy_elbow.realtime.live import LiveConfig, live_config
+from synergy_elbow.realtime.live import LiveRules, live_config
 from synergy_elbow.realtime.predictor import Decision, FrameHandler, Predictor, goal_indices
 from synergy_elbow.realtime.protocol import (
     MAX_DATAGRAM,
@@ -94,7 +94,7 @@ class ServiceConfig:
     flush_s: float = 1.0
     """Flush the log at least this often (seconds)."""
     live: Mapping[str, object] = field(default_factory=dict)
-    """Overrides of the model's live rules (``live.LiveConfig`` fields, e.g. ``filter``)."""
+    """Overrides of the model's live rules (``live.LiveRules`` fields, e.g. ``filter``)."""
 
 
 class FrameLog:
@@ -244,7 +244,7 @@ class Service:
             os.sched_setaffinity(0, {cfg.cpu})
         module, self.meta = load_realtime(cfg.model)
         self.columns = list(self.meta["columns"])
-        self.live: LiveConfig = live_config(self.meta, **cfg.live)
+        self.live: LiveRules = live_config(self.meta, **cfg.live)
         self.predictor = Predictor(
             module,
             n_inputs=len(self.columns),

@@ -19,7 +19,7 @@ import torch
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import ELBOW
-from synergy_elbow.realtime.live import LiveConfig
+from synergy_elbow.realtime.live import LiveRules
 from synergy_elbow.realtime.predictor import (
     Decision,
     FrameHandler,
@@ -151,7 +151,7 @@ def stream_recording(
     frames: FloatArray,
     /,
     *,
-    cfg: LiveConfig,
+    cfg: LiveRules,
     rate_hz: float = 120.0,
     needed: NDArray[np.bool_] | None = None,
 ) -> pd.DataFrame:

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from synergy_elbow.angles import ELBOW
 from synergy_elbow.metrics import score
-from synergy_elbow.realtime.live import LiveConfig, group_delay_ms
+from synergy_elbow.realtime.live import LiveRules, group_delay_ms
 from synergy_elbow.realtime.simulate import stream_recording
 from synergy_elbow.studies.study3.evaluate import (
     EvalSubject,
@@ -44,12 +44,12 @@ log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 
 
-def live_rules(cfg: LivePathSlice) -> LiveConfig:
+def live_rules(cfg: LivePathSlice) -> LiveRules:
     """The live path's rules from the config slice: ``filter`` (preprocess cut-off and
     order), ``fs_hz`` and ``live`` (the causal filter on or off, input bound, range of
     motion, sequence limits, unsure)."""
     live = cfg.live
-    return LiveConfig(
+    return LiveRules(
         filter=bool(live.filter),
         cutoff_hz=float(cfg.filter.cutoff_hz),
         order=int(cfg.filter.order),
@@ -63,7 +63,7 @@ def live_rules(cfg: LivePathSlice) -> LiveConfig:
     )
 
 
-def live_meta(rules: LiveConfig) -> dict:
+def live_meta(rules: LiveRules) -> dict:
     """The ``live`` metadata an export carries (``realtime.live.live_config`` reads it)."""
     return {
         "filter": rules.filter,
@@ -108,7 +108,7 @@ def live_movements(
 
 
 def live_elbow(
-    module, meta: Mapping, recording: pd.DataFrame, rows: pd.DataFrame, rules: LiveConfig
+    module, meta: Mapping, recording: pd.DataFrame, rows: pd.DataFrame, rules: LiveRules
 ) -> tuple[FloatArray, pd.DataFrame]:
     """The live path's answer (deg) at each of ``rows`` and the whole stream table."""
     idx = frame_index(recording, rows, fs_hz=rules.fs_hz)
@@ -173,7 +173,7 @@ def case_scores(
     causal: tuple[str, str],
     subjects: Sequence[LiveSubject],
     *,
-    rules: LiveConfig,
+    rules: LiveRules,
     radius_m: float,
 ) -> pd.DataFrame:
     """Cases a, b and c of one export ``name``: ``zero_phase`` and ``causal`` are (model
@@ -208,7 +208,7 @@ def case_table(scores: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def filter_delays(rules: LiveConfig, *, at_hz: Sequence[float] = (1.0, 2.0)) -> pd.DataFrame:
+def filter_delays(rules: LiveRules, *, at_hz: Sequence[float] = (1.0, 2.0)) -> pd.DataFrame:
     """The causal filter's group delay (ms) at the given frequencies."""
     kw = {"cutoff_hz": rules.cutoff_hz, "order": rules.order, "fs_hz": rules.fs_hz}
     return pd.DataFrame(
@@ -217,7 +217,7 @@ def filter_delays(rules: LiveConfig, *, at_hz: Sequence[float] = (1.0, 2.0)) -> 
 
 
 def ensemble_measures(
-    ensemble: tuple, single: tuple, subjects: Sequence[LiveSubject], *, rules: LiveConfig
+    ensemble: tuple, single: tuple, subjects: Sequence[LiveSubject], *, rules: LiveRules
 ) -> dict[str, float]:
     """Over the able-bodied held-out frames through the live path: Spearman r between the
     ensemble's spread (mean SD of the two DOFs) and its absolute error (mean of the two
@@ -252,7 +252,7 @@ def amputee_live(
     amputee: LiveSubject,
     healthy: Sequence[EvalSubject],
     *,
-    rules: LiveConfig,
+    rules: LiveRules,
     radius_m: float,
 ) -> dict[str, pd.DataFrame]:
     """Every export streamed through the live path on the amputee's recording: touches of
@@ -311,7 +311,7 @@ def live_evaluation(
     exports: Mapping[str, tuple[str, str]],
     subjects: Sequence[LiveSubject],
     *,
-    rules: LiveConfig,
+    rules: LiveRules,
     radius_m: float,
     ensemble: tuple[str, str] | None = None,
 ) -> dict[str, pd.DataFrame]:
