@@ -16,7 +16,7 @@ from common import cpu_model  # bench/common.py (run as python bench/fk_referenc
 
 from synergy_elbow.cohort import generate_recording
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.config import ArmConfig, validate_config
+from synergy_elbow.config import FixedArmConfig, validate_config
 from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.studies.study3.evaluate import eval_subject, measured_touches
 from synergy_elbow.studies.study3.reach import arm_of
@@ -42,7 +42,7 @@ def touches(cfg: dict, overrides: dict) -> pd.DataFrame:
         movements = segment_recording(
             smooth, rec.events, source=subject, fs_hz=pre["fs_hz"], **pre["segment"]
         )
-        arm = arm_of(rec.meta, mode=s3["arm"], fixed=ArmConfig.model_validate(s3["fixed_arm"]))
+        arm = arm_of(rec.meta, mode=s3["arm"], fixed=FixedArmConfig.model_validate(s3["fixed_arm"]))
         subject_eval = eval_subject(subject, movements, rec.meta, arm)
         rows.append(measured_touches(subject_eval, radius_m=s3["touch_radius_m"]))
     return pd.concat(rows, ignore_index=True)

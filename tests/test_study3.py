@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 from pydantic import ValidationError
 
-from synergy_elbow.config import ArmConfig, Config, validate_config
+from synergy_elbow.config import Config, FixedArmConfig, validate_config
 from synergy_elbow.kinematics import ArmSegments
 from synergy_elbow.preprocess import averages_with_time
 from synergy_elbow.studies.study3 import slices
@@ -271,7 +271,7 @@ def test_fingertip_forward_kinematics():
     tip = fingertip_path(frame, np.array([[0.0, 0.0], [0.0, 90.0]]), arm)
     np.testing.assert_allclose(tip[0], [0.0, -0.75, 0.1], atol=1e-12)  # hanging straight
     np.testing.assert_allclose(tip[1], [0.45, -0.3, 0.1], atol=1e-12)  # forearm forward
-    fixed = arm_of({}, mode="sidecar", fixed=ArmConfig(upper_arm_m=1, forearm_m=2, hand_m=3))
+    fixed = arm_of({}, mode="sidecar", fixed=FixedArmConfig(upper_arm_m=1, forearm_m=2, hand_m=3))
     assert fixed.reach_m == 6
 
 

@@ -523,7 +523,7 @@ class Study2Config(_Strict):
         return data
 
 
-class ArmConfig(_Strict):
+class FixedArmConfig(_Strict):
     upper_arm_m: float = Field(0.32, gt=0, description="upper arm length, m (0.186 x 1.72 m)")
     forearm_m: float = Field(0.251, gt=0, description="forearm length, m (0.146 x 1.72 m)")
     hand_m: float = Field(0.186, gt=0, description="hand length to the fingertip, m")
@@ -759,8 +759,8 @@ class Study3Config(_Strict):
         description="forward-kinematics arm: sidecar = the recording's JSON segments "
         "(fixed_arm when absent); fixed = fixed_arm for everyone",
     )
-    fixed_arm: ArmConfig = Field(
-        default_factory=ArmConfig, description="fixed arm (cohort mean stature 1.72 m)"
+    fixed_arm: FixedArmConfig = Field(
+        default_factory=FixedArmConfig, description="fixed arm (cohort mean stature 1.72 m)"
     )
     touch_radius_m: float = Field(
         0.05, gt=0, description="a target counts as touched within this fingertip distance, m"

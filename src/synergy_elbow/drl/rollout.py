@@ -23,13 +23,13 @@ WRIST = ("wr_dev", "wr_flex")
 TRACKING_COLUMNS = ("target", "movements", "mean_error_m", "max_error_m", "hold_error_m")
 
 
-class Predictor(Protocol):
+class PolicyPredictor(Protocol):
     """Anything with SB3's ``predict`` (a trained SAC model)."""
 
     def predict(self, observation: np.ndarray, *, deterministic: bool = ...) -> Any: ...
 
 
-PolicyLike = Predictor | Callable[[np.ndarray], np.ndarray] | str | None
+PolicyLike = PolicyPredictor | Callable[[np.ndarray], np.ndarray] | str | None
 
 
 def _act(policy: PolicyLike, env: ReachArmEnv) -> Callable[[np.ndarray], np.ndarray]:

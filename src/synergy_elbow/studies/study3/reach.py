@@ -13,7 +13,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from synergy_elbow.angles import SHOULDER
-from synergy_elbow.config import ArmConfig
+from synergy_elbow.config import FixedArmConfig
 from synergy_elbow.kinematics import ArmSegments, fingertip
 from synergy_elbow.preprocess import time_normalise
 from synergy_elbow.targets import segments_of
@@ -22,7 +22,7 @@ FloatArray = NDArray[np.float64]
 AXES = ("x", "y", "z")
 
 
-def arm_of(meta: Mapping[str, Any], *, mode: str, fixed: ArmConfig) -> ArmSegments:
+def arm_of(meta: Mapping[str, Any], *, mode: str, fixed: FixedArmConfig) -> ArmSegments:
     """The arm of a recording: its sidecar segments (``mode="sidecar"``, when present) or
     the fixed arm (shoulder at the thorax origin)."""
     if mode == "sidecar" and "segments" in meta:

@@ -17,9 +17,9 @@ from pydantic import Field
 
 from synergy_elbow.config import (
     AngleName,
-    ArmConfig,
     CnnLstmConfig,
     FilterConfig,
+    FixedArmConfig,
     GoalErrorConfig,
     GoalErrorName,
     LiveConfig,
@@ -131,7 +131,7 @@ class EvalSubjectsSlice(SplitSlice):
 
     subjects: list[str] = Field(description="the able-bodied subjects, in input order")
     arm: Literal["sidecar", "fixed"]
-    fixed_arm: ArmConfig
+    fixed_arm: FixedArmConfig
     radius_m: float = Field(description="study3.touch_radius_m")
 
     @classmethod
