@@ -103,3 +103,14 @@ def test_study1_input_set_names_are_the_configs():
 
     assert tuple(INPUT_SETS) == get_args(InputSetName)
     assert [input_order(n) for n in INPUT_SETS] == [int(n) for n in INPUT_SETS]
+
+
+def test_no_two_public_classes_share_a_name():
+    """Issue 28: two ``LiveConfig``, two ``ArmConfig``, two ``Predictor`` meant a reader
+    had to check the import to know which one a line meant."""
+    where: dict[str, list[str]] = {}
+    for path in sorted(PKG.rglob("*.py")):
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                where.setdefault(node.name, []).append(str(path.relative_to(PKG)))
+    assert {k: v for k, v in where.items() if len(v) > 1} == {}
