@@ -97,6 +97,22 @@ def test_the_walk_sees_relative_and_lazy_imports(tmp_path):
     }
 
 
+def test_the_configs_angle_names_are_the_angle_columns():
+    """``config.AngleName`` (the names a config may give as inputs or synergy DOFs) is a
+    literal for the schema; it must be SPEC §2's columns, in their order."""
+    from synergy_elbow.angles import ANGLE_COLUMNS
+    from synergy_elbow.config import AngleName
+
+    assert get_args(AngleName) == tuple(ANGLE_COLUMNS)
+
+
+def test_event_columns_have_one_definition():
+    from synergy_elbow import angles, preprocess
+    from synergy_elbow.io import plain
+
+    assert preprocess.EVENT_COLUMNS is plain.EVENT_COLUMNS is angles.EVENT_COLUMNS
+
+
 def test_study1_input_set_names_are_the_configs():
     from synergy_elbow.config import InputSetName
     from synergy_elbow.studies.study1.names import INPUT_SETS, input_order

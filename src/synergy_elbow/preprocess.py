@@ -19,7 +19,7 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy import signal
 
-from synergy_elbow.angles import ANGLE_COLUMNS, ARM_ANGLES
+from synergy_elbow.angles import ANGLE_COLUMNS, ARM_ANGLES, EVENT_COLUMNS
 
 FloatArray = NDArray[np.float64]
 Bout = tuple[int, int]
@@ -28,7 +28,6 @@ SignalT = TypeVar("SignalT", np.ndarray, pd.DataFrame)
 """The SPEC §2 angle columns, in their canonical order."""
 
 TIME = "time_s"
-EVENT_COLUMNS = ("cue_on_s", "cue_off_s", "target", "repetition")
 SCALING_COLUMNS = ("column", "center_deg", "half_range_deg")
 CONSTANT_PTP_DEG = 1e-6
 CLOCK_TOLERANCE = 0.05  # relative; a median step off by more means the wrong fs_hz

@@ -22,10 +22,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from synergy_elbow.angles import ANGLE_COLUMNS
+from synergy_elbow.angles import ANGLE_COLUMNS, EVENT_COLUMNS
 from synergy_elbow.tables import atomic_path, write_text
 
-EVENT_COLUMNS = ("cue_on_s", "cue_off_s", "target", "repetition")
 MAX_ANGLE_DEG = 360.0
 """Largest plain-CSV angle magnitude: SPEC §2 angles in degrees, beyond a full turn none is
 physical (a radian export, a sentinel like -9999 or a unit slip)."""
