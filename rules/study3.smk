@@ -391,6 +391,7 @@ rule live_study3:
             config, subjects=S3_SUBJECTS, exports=S3_EXPORTS, ensemble=S3_ENSEMBLE_NAME
         ),
         importer={} if SYNTHETIC else config["data"]["importer"],
+        seed=config["seed"],
     script:
         "../workflow_scripts/live_study3.py"
 

@@ -253,3 +253,24 @@ def test_the_goal_table_puts_the_g_model_of_each_input_set_first():
     assert table.loc[("g_6dof", "-"), "rmse_deg"] == 6.0  # only the goal models' subjects
     assert table.loc[("goal_6dof", "wrong10"), "rmse_deg"] == 7.0
     assert table.loc[("goal_6dof", "exact"), "touched"] == 15
+
+
+def test_the_summary_lists_the_live_path_under_each_goal_error():
+    from synergy_elbow.studies.study3.stats import goal_markdown
+
+    table = pd.DataFrame(
+        {"model": ["goal_6dof"], "error": ["exact"], "rmse_deg": [6.5], "touched": [7]}
+    ).assign(movements=8, subjects=2)
+    cases = pd.DataFrame(
+        {
+            "model": ["goal_6dof", "goal_6dof", "goal_6dof", "g_6dof"],
+            "case": ["b", "c", "c@noise5cm", "c"],
+            "rmse_deg": [7.0, 6.6, 7.1, 7.3],
+            "touched": [6, 7, 5, 7],
+            "movements": 8,
+        }
+    )
+    text = "\n".join(goal_markdown(table, cases))
+    assert "* goal_6dof, the goal exact: RMSE 6.60°, touched 7 of 8" in text
+    assert "* goal_6dof, noise5cm: RMSE 7.10°, touched 5 of 8" in text
+    assert "g_6dof," not in text and "7.00°" not in text  # not a goal model; not case c

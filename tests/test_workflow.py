@@ -284,7 +284,9 @@ def test_tables_and_summary_are_sane(ran):
     assert "synthetic" in summary and "23.24 %" in summary and "amputee" in summary
     assert "Through the live path" in summary and "delay" in summary
     cases = pd.read_parquet(study / "live/cases.parquet")
-    assert sorted(set(cases["case"])) == ["a", "b", "c"] and len(cases) == 3 * 6
+    # every export a-c, the goal models' c also under the tiny config's one goal error
+    assert sorted(set(cases["case"])) == ["a", "b", "c", "c@noise5cm"]
+    assert len(cases) == 3 * 6 + 2
     goal = pd.read_parquet(study / "evaluation/goal_errors.parquet")
     assert set(goal["model"]) == {"goal_3dof", "goal_6dof"}
     assert set(goal["error"]) == {"exact", "noise5cm"} and np.isfinite(goal["rmse_deg"]).all()

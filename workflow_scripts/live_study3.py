@@ -39,6 +39,8 @@ def main(smk) -> None:
         rules=live_rules(cfg),
         radius_m=cfg.radius_m,
         ensemble=ensemble,
+        goal_errors=cfg.goal_errors,
+        seed=smk.params.seed,
     )
     for key, schema in SCHEMAS.items():
         write_table(tables[key], getattr(out, key), schema, config=cfg)

@@ -175,13 +175,28 @@ def case_scores(
     *,
     rules: LiveRules,
     radius_m: float,
+    goal_errors: Mapping[str, object] | None = None,
+    seed: int = 0,
 ) -> pd.DataFrame:
     """Cases a, b and c of one export ``name``: ``zero_phase`` and ``causal`` are (model
-    file, its TorchScript export) pairs."""
+    file, its TorchScript export) pairs. A goal model also streams case c with the goal
+    as a vision system gives it, ``c@<error>`` for each of ``goal_errors`` (name ->
+    ``sd_cm``, ``wrong_share``), drawn as the offline evaluation draws them
+    (``evaluate.goal_error_scores``: the same seeds, so the same goals per movement)."""
+    from synergy_elbow.goal import VisionGoal
     from synergy_elbow.realtime.export import load_realtime
+    from synergy_elbow.realtime.predictor import goal_indices
+    from synergy_elbow.seeding import derived_seed
+    from synergy_elbow.studies.study3.evaluate import perceived_goals
 
     net, extra, _ = model_keys(zero_phase[0])
     exports = {"b": load_realtime(zero_phase[1]), "c": load_realtime(causal[1])}
+    visions = {}
+    if goal_indices(exports["c"][1]["columns"]):
+        visions = {
+            k: VisionGoal(sd_cm=float(v.sd_cm), wrong_share=float(v.wrong_share))
+            for k, v in (goal_errors or {}).items()
+        }
     rows = []
     for s in subjects:
         ordered = _ordered(s.subject.movements)
@@ -190,6 +205,11 @@ def case_scores(
         for case, (module, meta) in exports.items():
             elbow, _ = live_elbow(module, meta, s.recording, ordered, rules)
             rows.append({"case": case, **_case_row(s, ordered, elbow, radius_m)})
+        for error, vision in visions.items():
+            key = derived_seed(seed, "study3", "goal_errors", error, s.subject.name)
+            given = perceived_goals(ordered, vision, np.random.default_rng(key))
+            elbow, _ = live_elbow(*exports["c"], s.recording, given, rules)
+            rows.append({"case": f"c@{error}", **_case_row(s, ordered, elbow, radius_m)})
     return pd.DataFrame(rows).assign(model=name)[
         ["model", "case", *(k for k in rows[0] if k != "case")]
     ]
@@ -314,10 +334,13 @@ def live_evaluation(
     rules: LiveRules,
     radius_m: float,
     ensemble: tuple[str, str] | None = None,
+    goal_errors: Mapping[str, object] | None = None,
+    seed: int = 0,
 ) -> dict[str, pd.DataFrame]:
     """Cases a-c of every export name (``sources``: zero-phase and causal model files;
-    ``exports``: where their TorchScript files go), the filter delays, and (``ensemble``:
-    the ensemble export and its first member's export) the ensemble's measures."""
+    ``exports``: where their TorchScript files go; a goal model's case c also under each
+    of ``goal_errors``), the filter delays, and (``ensemble``: the ensemble export and its
+    first member's export) the ensemble's measures."""
     from synergy_elbow.realtime.export import export_torchscript, load_realtime
 
     meta = live_meta(rules)
@@ -329,7 +352,14 @@ def live_evaluation(
         export_torchscript(causal, causal_ts, live=meta)
         parts.append(
             case_scores(
-                name, (zero, zero_ts), (causal, causal_ts), subjects, rules=rules, radius_m=radius_m
+                name,
+                (zero, zero_ts),
+                (causal, causal_ts),
+                subjects,
+                rules=rules,
+                radius_m=radius_m,
+                goal_errors=goal_errors,
+                seed=seed,
             )
         )
         took = time.perf_counter() - start

@@ -249,6 +249,9 @@ class LiveStudy3Slice(LiveSubjectsSlice):
 
     export: list[str] = Field(description="study3.export: the exports without the ensemble")
     ensemble: str | None = Field(description="the ensemble export's name; null = none")
+    goal_errors: dict[GoalErrorName, GoalErrorConfig] = Field(
+        description="study3.goal_errors: a goal model's case c also under these"
+    )
 
     @classmethod
     def take(cls, config: Raw, **context: Any) -> Raw:
@@ -256,6 +259,7 @@ class LiveStudy3Slice(LiveSubjectsSlice):
             **super().take(config, **context),
             "export": config["study3"]["export"],
             "ensemble": context["ensemble"],
+            "goal_errors": config["study3"]["goal_errors"],
         }
 
 

@@ -336,12 +336,20 @@ def goal_markdown(table: pd.DataFrame, live_cases: pd.DataFrame) -> list[str]:
         lines.append(
             f"| {row.model} | {goal} | {row.rmse_deg:.2f}° | {row.touched} of {row.movements} |"
         )
-    live = live_cases[(live_cases["case"] == "c") & live_cases["model"].isin(table["model"])]
+    case_c = live_cases["case"].str.fullmatch(r"c(@.+)?")
+    live = live_cases[case_c & live_cases["model"].isin(table["model"])]
     if not live.empty:
-        lines += ["", "Through the live path (case c, the goal exact):", ""]
+        lines += [
+            "",
+            "Through the live path (case c: causal training, streamed; `c@<error>` with the "
+            "goal as a vision system gives it, the same draws as offline):",
+            "",
+        ]
         for row in live.itertuples(index=False):
+            goal = "the goal exact" if row.case == "c" else row.case.partition("@")[2]
             lines.append(
-                f"* {row.model}: RMSE {row.rmse_deg:.2f}°, touched {row.touched} of {row.movements}"
+                f"* {row.model}, {goal}: RMSE {row.rmse_deg:.2f}°, touched {row.touched} of "
+                f"{row.movements}"
             )
     return lines
 
