@@ -254,3 +254,20 @@ def test_a_local_run_without_the_rate_limiter_leaves_no_replanning_timers(tmp_pa
         assert timers == 0
     else:
         assert timers >= 20  # one a finished job, still waiting out their 30 s
+
+
+def test_a_job_after_a_package_edit_runs_the_code_on_disk(server, tmp_path):
+    """The server imported the package when it started: once a module it loaded changes on
+    disk, a job runs in its own process (the edited code), not in a fork of the old one."""
+    source = Path(jobserver.__file__).with_name("tracking.py")  # the probe imports it
+    before = os.stat(source)
+    try:
+        os.utime(source, ns=(before.st_atime_ns, before.st_mtime_ns + 1_000_000_000))
+        edited = run_probe(server, tmp_path)
+        assert edited.returncode == 0, edited.stderr
+        assert json.loads(edited.stdout)["ppid"] != server["pid"]
+        assert "package sources edited: tracking.py" in server["log"].read_text()
+    finally:
+        os.utime(source, ns=(before.st_atime_ns, before.st_mtime_ns))
+    again = run_probe(server, tmp_path)  # the sources as imported again: served
+    assert json.loads(again.stdout)["ppid"] == server["pid"]

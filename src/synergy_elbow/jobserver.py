@@ -347,12 +347,39 @@ def _run_child(request: dict[str, Any], fds: list[int], effects: dict[str, str])
             os._exit(code)
 
 
+def source_stamps() -> dict[str, int]:
+    """The modification time (ns) of every package module this process has loaded."""
+    out = {}
+    for name, module in list(sys.modules.items()):
+        source = getattr(module, "__file__", None)
+        if source and (name == "synergy_elbow" or name.startswith("synergy_elbow.")):
+            with contextlib.suppress(OSError):
+                out[source] = os.stat(source).st_mtime_ns
+    return out
+
+
+def changed_sources(stamps: dict[str, int]) -> list[str]:
+    """The files of ``stamps`` modified (or gone) since: a server that imported them
+    would run old code."""
+    changed = []
+    for source, stamp in stamps.items():
+        try:
+            now = os.stat(source).st_mtime_ns
+        except OSError:
+            now = None
+        if now != stamp:
+            changed.append(source)
+    return sorted(changed)
+
+
 class _Server:
     """One thread, one selector: accept requests, fork children, report their ends."""
 
     def __init__(self, path: str, env: dict[str, str], effects: dict[str, str]) -> None:
         import selectors
 
+        self.stamps = source_stamps()
+        """The package's sources as imported: a job after an edit runs in its own process."""
         self.path = path
         self.parent = os.getppid()
         self.env, self.effects = env, effects
@@ -431,6 +458,12 @@ class _Server:
         if differing:
             _log(f"{rule}: runs in its own process ({', '.join(differing)} differ)")
             self._refuse(conn, fds, f"environment differs: {differing}")
+            return
+        edited = changed_sources(self.stamps)
+        if edited:  # the imported code is not the code on disk any more
+            names = ", ".join(os.path.basename(f) for f in edited[:5])
+            _log(f"{rule}: runs in its own process (package sources edited: {names})")
+            self._refuse(conn, fds, f"package sources edited since the server started: {names}")
             return
         pid = os.fork()
         if pid == 0:  # the child
