@@ -1,5 +1,6 @@
 """The whole DAG on a tiny config in a temporary directory: grid, run, incremental re-runs."""
 
+import os
 import re
 import shutil
 from pathlib import Path
@@ -423,13 +424,14 @@ def test_a_deep_module_change_reruns_exactly_the_rules_that_import_it(ran):
     importers = {r for r, files in inputs.items() if module.resolve() in files}
     assert {"live_study3", "closed_loop_study3", "export_study3"} <= importers
     assert not {"train_study1", "preprocess_recording"} & importers
-    original = module.read_bytes()
+    original, before = module.read_bytes(), os.stat(module)
     # formatted as ruff wants it: lint tests on the other worker may read it meanwhile
     module.write_bytes(original + b"\n\n# a changed line\n")
     try:
         reasons = rerun_reasons(ran)
     finally:
         module.write_bytes(original)
+        os.utime(module, ns=(before.st_atime_ns, before.st_mtime_ns))  # as it was
     assert importers <= set(reasons)
     for rule, why in reasons.items():
         direct = {r for r in why if str(module) in r}
@@ -442,15 +444,21 @@ def test_a_plumbing_change_reruns_nothing(ran):
     """The job server, the logging set-up and table I/O are plumbing (codedeps.PLUMBING):
     in no rule's code inputs, so a change to them re-runs no job."""
     package = ROOT / "src" / "synergy_elbow"
-    modules = [package / f"{m}.py" for m in ("jobserver", "logs", "tables")]
-    originals = [m.read_bytes() for m in modules]
+    inputs = code_inputs(ran, package)
+    for name in ("jobserver", "logs", "tables", "tracking", "config"):
+        assert not any((package / f"{name}.py").resolve() in f for f in inputs.values()), name
+    # edited for a dry run: logs and tables (the job server is not edited, so that a server
+    # of another test running beside this one keeps serving its jobs)
+    modules = [package / f"{m}.py" for m in ("logs", "tables")]
+    stats = [(m.read_bytes(), os.stat(m)) for m in modules]
     try:
-        for module, original in zip(modules, originals, strict=True):
+        for module, (original, _) in zip(modules, stats, strict=True):
             module.write_bytes(original + b"\n\n# a changed line\n")
         assert planned(ran) == {}
     finally:
-        for module, original in zip(modules, originals, strict=True):
+        for module, (original, before) in zip(modules, stats, strict=True):
             module.write_bytes(original)
+            os.utime(module, ns=(before.st_atime_ns, before.st_mtime_ns))
 
 
 def test_a_new_p3_subject_reruns_only_its_jobs_and_the_aggregates(ran):
