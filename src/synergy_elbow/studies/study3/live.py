@@ -183,16 +183,15 @@ def case_scores(
     as a vision system gives it, ``c@<error>`` for each of ``goal_errors`` (name ->
     ``sd_cm``, ``wrong_share``), drawn as the offline evaluation draws them
     (``evaluate.goal_error_scores``: the same seeds, so the same goals per movement)."""
-    from synergy_elbow.goal import VisionGoal
+    from synergy_elbow.goal import VisionGoal, is_goal
     from synergy_elbow.realtime.export import load_realtime
-    from synergy_elbow.realtime.predictor import goal_indices
     from synergy_elbow.seeding import derived_seed
     from synergy_elbow.studies.study3.evaluate import perceived_goals
 
     net, extra, _ = model_keys(zero_phase[0])
     exports = {"b": load_realtime(zero_phase[1]), "c": load_realtime(causal[1])}
     visions = {}
-    if goal_indices(exports["c"][1]["columns"]):
+    if any(is_goal(c) for c in exports["c"][1]["columns"]):
         visions = {
             k: VisionGoal(sd_cm=float(v.sd_cm), wrong_share=float(v.wrong_share))
             for k, v in (goal_errors or {}).items()
