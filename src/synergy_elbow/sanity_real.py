@@ -20,16 +20,13 @@ import numpy as np
 import pandas as pd
 from scipy.signal import butter, sosfiltfilt
 
+from synergy_elbow.io.ue_adl import SPEC_MAPPING
 from synergy_elbow.sanity import METRICS, _reach_metrics, reach_window
 
 REAL_TASKS = {"F": "forward", "A": "across"}
 """The database's reaching tasks, as the report names them."""
-REAL_SHOULDER = (
-    "Shoulder internal-external rotation",
-    "Shoulder flexion-extension",
-    "Shoulder horiz abd-adduction",
-)
-REAL_ELBOW = "elbow flexion-extension"
+REAL_SHOULDER = tuple(SPEC_MAPPING[c] for c in ("sh_x", "sh_y", "sh_z"))
+REAL_ELBOW = SPEC_MAPPING["el_y"]
 """SPEC §2's el_y (the same sign, an offset per subject: docs/real_people.md)."""
 COHORT_SHOULDER = ("sh_x", "sh_y", "sh_z")
 COHORT_ELBOW = "el_y"

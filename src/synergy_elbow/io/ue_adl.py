@@ -23,6 +23,15 @@ MARKER_FILES = {"markers_reaching.parquet": ("A", "F"), "markers_daily.parquet":
 """The right-arm trials' markers in two files by task (each under the 5 MB a tracked file
 may hold): reaching across and forward, and combing and drinking."""
 TrialKey = tuple[str, str, int]
+SPEC_MAPPING = {
+    "el_y": "elbow flexion-extension",
+    "el_x": "forearm pronation-supination",
+    "sh_x": "Shoulder internal-external rotation",
+    "sh_y": "Shoulder flexion-extension",
+    "sh_z": "Shoulder horiz abd-adduction",
+}
+"""SPEC §2 angle -> the database column compared with it (``docs/real_people.md``: the
+elbow's signs and offsets measured there; the shoulder columns in their own convention)."""
 
 
 def read_fixed_point(path: Path, keys: tuple[str, ...], frame: str) -> pd.DataFrame:

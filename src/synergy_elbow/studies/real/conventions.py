@@ -30,7 +30,13 @@ import pandas as pd
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
-from synergy_elbow.io.ue_adl import RATE_HZ, load_angles, load_markers, load_static
+from synergy_elbow.io.ue_adl import (
+    RATE_HZ,
+    SPEC_MAPPING,
+    load_angles,
+    load_markers,
+    load_static,
+)
 from synergy_elbow.kinematics import shoulder_angles
 from synergy_elbow.preprocess import butterworth_lowpass
 
@@ -42,14 +48,8 @@ CLUSTERS = {c: tuple(f"{c}{i}" for i in range(1, 5)) for c in ("RSHO", "RUAR", "
 LANDMARK_CLUSTERS = {"RGTH": "RUAR", "RLEP": "RUAR", "RMEP": "RUAR", "RSPR": "RLAR", "RSPU": "RLAR"}
 """The cluster that carries each landmark: the greater tubercle and the epicondyles lie on
 the humerus (upper-arm cluster), the styloids on the radius and ulna (forearm cluster)."""
-MAPPING = {
-    "el_y": "elbow flexion-extension",
-    "el_x": "forearm pronation-supination",
-    "sh_x": "Shoulder internal-external rotation",
-    "sh_y": "Shoulder flexion-extension",
-    "sh_z": "Shoulder horiz abd-adduction",
-}
-"""SPEC §2 angle -> the database column compared with it (``docs/real_people.md``)."""
+MAPPING = SPEC_MAPPING
+"""SPEC §2 angle -> the database column compared with it (``io.ue_adl.SPEC_MAPPING``)."""
 FINGER_SPEED_STEP_FRAMES = 2
 """``Finger Velocity`` is the fingertip's displacement over two frames (central difference,
 mm), i.e. its speed in mm/s divided by 50: the gain measured by :func:`crop_table`."""
