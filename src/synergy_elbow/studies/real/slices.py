@@ -66,6 +66,9 @@ class DesignSlice(RuleSlice):
     train_stride: int = Field(description="every n-th training window")
     lstm: LstmConfig
     training: TrainingConfig
+    grid_training: Literal["batched", "one_at_a_time"] = Field(
+        description="study1.grid_training: how a grid's models are trained"
+    )
     variants: dict[str, list[str]] = Field(description="synergy variants (synergies.variants)")
     sign_reference: dict[str, list[str]]
     variance_threshold: float
@@ -87,6 +90,7 @@ class DesignSlice(RuleSlice):
             "train_stride": stride,
             "lstm": s1["lstm"],
             "training": training,
+            "grid_training": s1["grid_training"],
             **{k: syn[k] for k in ("variants", "sign_reference", "variance_threshold")},
             "n_samples": config["preprocess"]["n_samples"],
         }

@@ -45,6 +45,7 @@ def grid(cfg: DesignSlice) -> GridSpec:
         trace=(cfg.layers, inputs[0]),
         columns={k: tuple(v) for k, v in cfg.input_sets.items()},
         stride=cfg.train_stride,
+        batched=cfg.grid_training == "batched",
     )
 
 
