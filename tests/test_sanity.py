@@ -1,5 +1,7 @@
 """Properties of the cohort sanity report."""
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -101,6 +103,19 @@ def test_cohort_metrics_use_the_pipelines_rate_not_the_recordings(rec) -> None:
     ratio = at_half["peak_speed_m_s"].median() / at_fs["peak_speed_m_s"].median()
     assert rec.meta["fs_hz"] == 120.0
     assert ratio == pytest.approx(1.0, abs=0.03)
+
+
+def test_a_gap_between_movements_makes_no_speed(rec) -> None:
+    """Movements that do not abut each get their own speed: the jump from one's last sample
+    to the next's first is no reach. Here each movement is cut at its return, so it ends at
+    the target and the next one starts at rest."""
+    key = (rec.meta["protocol"], rec.meta["subject"], rec.meta["session"])
+    outward = rec.truth.assign(offset_s=rec.truth["return_start_s"])
+    table = _movements(replace(rec, truth=outward), 1)
+    got, *_ = sanity.cohort_metrics([table], {key: rec.meta}, fs_hz=120.0)
+    want = sanity.movement_metrics(rec.samples, outward, rec.meta, cutoff_hz=None)
+    np.testing.assert_allclose(got["peak_speed_m_s"], want["peak_speed_m_s"], rtol=1e-6)
+    np.testing.assert_allclose(got["duration_s"], want["duration_s"])
 
 
 def _marker_reach(distance_m=0.3, duration_s=0.8, fs=100.0, bow=0.0):

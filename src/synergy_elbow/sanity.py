@@ -252,7 +252,13 @@ def _recording_metrics(movements: pd.DataFrame, meta: dict) -> tuple[pd.DataFram
     samples = samples[columns].reset_index(drop=True)
     bounds = bounds.reset_index()
     # The movements are the pipeline's filtered ones: no second low-pass, one FK for both.
-    track = fingertip_speed(samples, meta, cutoff_hz=None)
+    # Speed per movement: consecutive movements need not be contiguous in time, and a
+    # derivative across the gap between them made a spurious peak at a movement's start.
+    parts = [
+        fingertip_speed(samples.iloc[idx], meta, cutoff_hz=None)
+        for idx in samples.groupby(movements["movement"].to_numpy(), sort=False).indices.values()
+    ]
+    track = (np.concatenate([p for p, _ in parts]), np.concatenate([v for _, v in parts]))
     return (
         movement_metrics(samples, bounds, meta, track=track),
         speed_profiles(samples, bounds, meta, track=track),
