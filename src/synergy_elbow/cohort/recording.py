@@ -1,7 +1,7 @@
 """Generation of one recording: plan -> fingertip path -> IK -> sensor model -> tables."""
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -12,9 +12,20 @@ from synergy_elbow.cohort.head import head_timeline
 from synergy_elbow.cohort.ik import solve_arm, swivel_of
 from synergy_elbow.cohort.noise import sensor_errors
 from synergy_elbow.cohort.params import SESSIONS, CohortConfig
-from synergy_elbow.cohort.schedule import Plan, make_plan
-from synergy_elbow.cohort.traits import SubjectTraits, draw_traits, recording_rng
-from synergy_elbow.cohort.trajectory import Excursion, hand_timeline, movement_index, path_bend
+from synergy_elbow.cohort.schedule import Plan, make_plan, movement_count
+from synergy_elbow.cohort.traits import (
+    SubjectTraits,
+    draw_traits,
+    profile_rng,
+    recording_rng,
+)
+from synergy_elbow.cohort.trajectory import (
+    Excursion,
+    hand_timeline,
+    movement_index,
+    path_bend,
+    peak_speed_factor,
+)
 from synergy_elbow.kinematics import FloatArray, arm_points
 
 GENERATOR_VERSION = "1"
@@ -85,7 +96,9 @@ def _excursions(
             lateral = traits.curvature_bias + cfg.curvature_trial_sd * rng.standard_normal()
             vertical = cfg.curvature_trial_sd * rng.standard_normal()
             if protocol == "P1":
-                vertical = max(0.0, traits.lift_bias * (1.0 + 0.3 * rng.standard_normal()))
+                vertical = max(
+                    0.0, traits.lift_bias * (1.0 + cfg.table_lift_cv * rng.standard_normal())
+                )
             store.append(path_bend(start, end, lateral, vertical))
     return Excursion(
         rest_before=np.array(rests[:-1]),
@@ -96,6 +109,48 @@ def _excursions(
         lean_deg=np.array([scene.lean_deg[int(t)] for t in plan.target]),
         swivel_noise_deg=factor * cfg.swivel_trial_sd_deg * rng.standard_normal(n),
     )
+
+
+def _shapes(
+    cfg: CohortConfig, traits: SubjectTraits, n: int, rng: np.random.Generator
+) -> FloatArray | None:
+    """Skew and peakedness of the speed profile of every stroke (n, 2 strokes, 2), the
+    subject's own plus trial scatter; None where the cohort's strokes are all minimum jerk."""
+    spread = (
+        cfg.speed_skew_mean,
+        cfg.speed_skew_subject_sd,
+        cfg.speed_skew_trial_sd,
+        cfg.speed_peakedness_mean,
+        cfg.speed_peakedness_subject_sd,
+        cfg.speed_peakedness_trial_sd,
+    )
+    if not any(spread):
+        return None
+    mean = np.array([traits.speed_skew, traits.speed_peakedness])
+    sd = np.array([cfg.speed_skew_trial_sd, cfg.speed_peakedness_trial_sd])
+    return mean + sd * rng.standard_normal((n, 2, 2))
+
+
+def _misses(
+    cfg: CohortConfig, protocol: str, exc: Excursion, rng: np.random.Generator
+) -> FloatArray | None:
+    """Where each outward reach's primary sub-movement lands relative to the target (n, 3),
+    m: short of it (or past it) along the path and off it sideways (and vertically, except
+    on the P1 table, which the finger slides on); None: every reach is one stroke."""
+    mean, along_sd, across_sd = (
+        cfg.correction_undershoot_mean,
+        cfg.correction_undershoot_sd,
+        cfg.correction_lateral_sd,
+    )
+    if not any((mean, along_sd, across_sd)):
+        return None
+    out = []
+    for start, end in zip(exc.rest_before, exc.endpoint, strict=True):
+        along = mean + along_sd * rng.standard_normal()
+        side, up = across_sd * rng.standard_normal(2)
+        up = 0.0 if protocol == "P1" else up
+        out.append(path_bend(start, end, side, up) - along * (end - start))
+    return np.array(out)
 
 
 def _rest_swivel(
@@ -168,8 +223,16 @@ def generate_recording(
     rng = recording_rng(seed, protocol, subject, session)
     scene = _scene(cfg, protocol, traits)
     distances = {k: float(np.linalg.norm(p - scene.rest_w)) for k, p in scene.targets_w.items()}
-    plan = make_plan(cfg, protocol, session, traits, distances, rng)
+    shape_rng = profile_rng(seed, protocol, subject, session)
+    shapes = _shapes(cfg, traits, movement_count(cfg, protocol, session), shape_rng)
+    stretch = None
+    if shapes is not None:
+        stretch = np.array([[peak_speed_factor(*ab) for ab in row] for row in shapes])
+        stretch = stretch**cfg.speed_shape_keeps_peak
+    plan = make_plan(cfg, protocol, session, traits, distances, rng, stretch)
     exc = _excursions(cfg, protocol, traits, scene, plan, rng)
+    misses = _misses(cfg, protocol, exc, shape_rng)
+    exc = replace(exc, shape=shapes, miss=misses, correction_share=cfg.correction_duration_fraction)
     time_s = np.arange(int(round(plan.end_s * cfg.fs_hz))) / cfg.fs_hz
     pos_w, weight = hand_timeline(time_s, plan, exc)
     index = movement_index(time_s, plan)

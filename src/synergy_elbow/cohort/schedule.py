@@ -43,6 +43,14 @@ def target_order(
     return np.concatenate([rng.permutation(8) + 1 for _ in range(blocks)])
 
 
+def movement_count(cfg: CohortConfig, protocol: str, session: str) -> int:
+    """Number of cued movements of a session (the length of :func:`target_order`)."""
+    if protocol == "P1" and session == "d2":
+        return cfg.p1_d2_movements
+    blocks = {"P1": cfg.p1_d1_repetitions, "P2": cfg.p2_repetitions, "P3": cfg.p3_repetitions}
+    return 8 * blocks[protocol]
+
+
 def repetitions(target: IntArray) -> IntArray:
     """1-based running count of each target within the session."""
     seen: dict[int, int] = {}
@@ -93,13 +101,18 @@ def make_plan(
     traits: SubjectTraits,
     distances: dict[int, float],
     rng: np.random.Generator,
+    stretch: FloatArray | None = None,
 ) -> Plan:
-    """Cue and movement times of one session; ``distances`` rest-to-target in m."""
+    """Cue and movement times of one session; ``distances`` rest-to-target in m;
+    ``stretch`` (movements, 2) scales each outward and return duration (a stroke's shape)."""
     target = target_order(cfg, protocol, session, rng)
     rows = []
     t = cfg.rest_padding_s
-    for tgt in target:
+    for i, tgt in enumerate(target):
         phases = _phases(distances[int(tgt)], cfg, traits, rng)
+        if stretch is not None:
+            rt, out, hold, back = phases
+            phases = rt, out * float(stretch[i, 0]), hold, back * float(stretch[i, 1])
         if protocol == "P1":
             period = float(rng.uniform(*cfg.p1_cue_period_s))
             rt, out, hold, back = _fit(phases, period - 0.3)

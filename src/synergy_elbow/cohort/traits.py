@@ -23,6 +23,13 @@ def subject_rng(seed: int, protocol: str, subject: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, _key(protocol), _key(subject)]))
 
 
+def profile_rng(seed: int, protocol: str, subject: str, session: str) -> np.random.Generator:
+    """Generator of one recording's speed-profile shapes: a stream of its own, so that
+    shaping the profiles leaves every other draw of the recording as it was."""
+    entropy = [seed, _key(protocol), _key(subject), _key(session), _key("speed profile")]
+    return np.random.default_rng(np.random.SeedSequence(entropy))
+
+
 def recording_rng(seed: int, protocol: str, subject: str, session: str) -> np.random.Generator:
     """Generator of one recording (trial variability, schedule, sensor noise)."""
     entropy = [seed, _key(protocol), _key(subject), _key(session)]
@@ -57,6 +64,8 @@ class SubjectTraits:
     head_roll_gain: float
     head_duration_s: float
     head_neutral_pitch_deg: float
+    speed_skew: float = 0.0
+    speed_peakedness: float = 0.0
 
 
 def _segments(cfg: CohortConfig, rng: np.random.Generator) -> tuple[float, ArmSegments]:
@@ -111,4 +120,9 @@ def draw_traits(cfg: CohortConfig, seed: int, protocol: str, subject: str) -> Su
         head_roll_gain=float(cfg.head_roll_gain_sd * rng.standard_normal()),
         head_duration_s=_uniform(rng, cfg.head_duration_s),
         head_neutral_pitch_deg=_uniform(rng, cfg.head_neutral_pitch_deg),
+        # drawn last, so that every trait above is the same whatever these SDs are
+        speed_skew=float(cfg.speed_skew_mean + cfg.speed_skew_subject_sd * rng.standard_normal()),
+        speed_peakedness=float(
+            cfg.speed_peakedness_mean + cfg.speed_peakedness_subject_sd * rng.standard_normal()
+        ),
     )
