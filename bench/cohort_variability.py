@@ -11,6 +11,9 @@ between-subject SD of the elbow swivel and the forearm pronation at the end of t
 Writes results/bench/cohort_variability.json (docs/cohort.md, "Against real people").
 
     python bench/cohort_variability.py --overlay config/cohort_human.yaml
+
+``--real-only`` measures the database alone (its ``calibration`` entry holds the numbers the
+overlay's values come from).
 """
 
 import argparse
@@ -23,7 +26,7 @@ import numpy as np
 import pandas as pd
 import yaml
 from common import ROOT, cpu_model  # bench/common.py (run as python bench/cohort_variability.py)
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import butter, find_peaks, sosfiltfilt
 
 from synergy_elbow.angles import ARM_ANGLES
 from synergy_elbow.cohort import generate_recording, subject_ids
@@ -180,6 +183,64 @@ def real_reach_ends(markers: dict, statics: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def real_path_shape(markers: dict) -> pd.DataFrame:
+    """Per forward/across trial: the fingertip's largest sideways deviation (signed) and its
+    largest rise above the chord (both / distance, in the reach window) and the number of
+    speed peaks of 5 % prominence in it; lab Z is up, the table the reaches start and end on."""
+    rows = []
+    sos = butter(4, 6.0, fs=RATE_HZ, output="sos")
+    for (subject, task, _trial), df in sorted(markers.items()):
+        if task not in REAL_TASKS:
+            continue
+        pos = sosfiltfilt(sos, points(df, "RFTP") / 1000.0, axis=0)
+        speed = np.linalg.norm(np.gradient(pos, 1.0 / RATE_HZ, axis=0), axis=1)
+        start, _, end = reach_window(speed, pos, 0, len(pos), threshold=THRESHOLD)
+        chord = pos[end] - pos[start]
+        dist = float(np.linalg.norm(chord))
+        unit = chord / dist
+        side = np.cross(unit, [0.0, 0.0, 1.0])
+        side /= np.linalg.norm(side)
+        rel = pos[start : end + 1] - pos[start]
+        lateral = rel @ side / dist
+        window = speed[start : end + 1]
+        peaks, _ = find_peaks(window / window.max(), prominence=0.05)
+        rows.append(
+            {
+                "subject": subject,
+                "task": task,
+                "lateral": float(lateral[np.argmax(np.abs(lateral))]),
+                "lift": float((rel @ np.cross(side, unit)).max() / dist),
+                "peaks": len(peaks),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def real_calibration(real: pd.DataFrame, ends: pd.DataFrame, shape: pd.DataFrame) -> dict:
+    """Per task the numbers the overlay's values come from (docs/cohort.md)."""
+    out = {}
+    for t, name in REAL_TASKS.items():
+        m = real[real["task"] == t].groupby("subject")
+        e = ends[ends["task"] == t].groupby("subject")
+        part = shape[shape["task"] == t]
+        g = part.groupby("subject")
+        out[name] = {
+            "distance_m_median": float(real.loc[real["task"] == t, "distance_m"].median()),
+            "duration_between_sd_over_mean": float(
+                m["duration_s"].mean().std() / m["duration_s"].mean().mean()
+            ),
+            "t_peak_between_sd": float(e["t_peak"].mean().std()),
+            "lateral_between_sd": float(g["lateral"].mean().std()),
+            "lateral_trial_sd": float(g["lateral"].std().median()),
+            "lift_median": float(part["lift"].median()),
+            "lift_between_sd": float(g["lift"].mean().std()),
+            "lift_trial_cv": float((g["lift"].std() / g["lift"].mean()).median()),
+            "trials_with_two_speed_peaks": int((part["peaks"] >= 2).sum()),
+            "trials": len(part),
+        }
+    return out
+
+
 def between_sd(ends: pd.DataFrame, movement: list[str], column: str) -> float:
     """Median over movements of the SD across subjects of each subject's median value."""
     per = ends.groupby([*movement, "subject"])[column].median()
@@ -264,6 +325,7 @@ def measure_real() -> dict:
         out["between_sd_deg"][name] = {
             c: between_sd(e, ["task"], c) for c in ("swivel_deg", "el_x_deg")
         }
+    out["calibration"] = real_calibration(real, ends, real_path_shape(markers))
     scores = learner_scores(real_frames(load_angles()), x=REAL_SHOULDER, y=REAL_ELBOW)
     out["learner"] = learners_mean(scores)
     return out, real
@@ -273,6 +335,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--overlay", action="append", default=[], help="overlay config file")
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--real-only", action="store_true", help="the database only")
     args = parser.parse_args(argv)
     base = yaml.safe_load((ROOT / "config.yaml").read_text())
     commit = subprocess.run(
@@ -282,7 +345,8 @@ def main(argv: list[str] | None = None) -> None:
     start = time.perf_counter()
     result["real"], _ = measure_real()
     print("real", json.dumps(result["real"]), flush=True)
-    cases = {"default": {}} | {str(p): yaml.safe_load(Path(p).read_text()) for p in args.overlay}
+    cases = {} if args.real_only else {"default": {}}
+    cases |= {str(p): yaml.safe_load(Path(p).read_text()) for p in args.overlay}
     for name, overlay in cases.items():
         cfg = validate_config(merged(base, overlay))
         result["cases"][name], _ = measure_cohort(cfg)
