@@ -31,7 +31,6 @@ import torch
 from bench_realtime import default_model
 from common import ROOT, cpu_model
 
-from synergy_elbow.closed_loop import user as user_module
 from synergy_elbow.closed_loop.run import episode_noise, run_users, sources
 from synergy_elbow.closed_loop.sim import run_episode
 from synergy_elbow.closed_loop.slices import ControlConfig, TaskConfig
@@ -43,13 +42,13 @@ from synergy_elbow.realtime.export import load_realtime
 def _time(user, name, exports, *, control, task, targets, seed) -> dict:
     frames, cpu = 0, 0.0
     arm_calls = [0]
-    original = user_module.arm_posture  # the redundancy resolution a computed call runs
+    original = user._posture  # the redundancy resolution a computed call runs
 
     def counted(*args, **kwargs):
         arm_calls[0] += 1
         return original(*args, **kwargs)
 
-    user_module.arm_posture = counted
+    user._posture = counted
     learned = None if name == "intact" else ElbowModel(control.learning_rate)  # as run_subject
     try:
         for target in range(1, targets + 1):
@@ -63,7 +62,7 @@ def _time(user, name, exports, *, control, task, targets, seed) -> dict:
             cpu += time.process_time() - start
             frames += len(path)
     finally:
-        user_module.arm_posture = original
+        user._posture = original
     return {
         "frames": frames,
         "cpu_s": cpu,

@@ -594,3 +594,28 @@ def test_the_warm_up_without_answers_leaves_every_answer_exact(user, tmp_path):
         out += [p(shoulder + k, head, None) for k in range(20)]
         runs.append(np.array(out[59:]))
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+# --- the per-frame user model against its reference formulas ----------------------------------
+
+
+def test_the_point_elbow_is_the_cohorts_posture_of_one_point():
+    """The intact elbow of one point (``PointElbow``, float arithmetic) is ``arm_posture``'s
+    on that point alone (a path of points would be unwrapped along it), in and out of the
+    arm's reach, for able-bodied and amputee users."""
+    from synergy_elbow.cohort.recording import PointElbow, arm_posture
+
+    cohort = CohortConfig()
+    rng = np.random.default_rng(4)
+    for subject in ("S01", "S02", "A01"):
+        u = make_user(cohort, SEED, subject)
+        point = PointElbow.of(cohort, "P3", u.traits, u.rest_tip)
+        tips = np.asarray(u.traits.segments.shoulder) + rng.uniform(-0.9, 0.9, (300, 3))
+        alone = [arm_posture(cohort, "P3", u.traits, u.rest_tip, tip[None, :]) for tip in tips]
+        expected = np.array([[a["el_x"][0], a["el_y"][0]] for a in alone])
+        got = np.array([point(tip) for tip in tips])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+        trunk = np.array([10.0, -5.0, 7.0])
+        np.testing.assert_allclose(
+            u.intact_elbow(u.to_world(tips[0], trunk), trunk), expected[0], atol=1e-9
+        )

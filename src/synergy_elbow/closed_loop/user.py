@@ -25,7 +25,7 @@ from synergy_elbow.closed_loop.slices import ControlConfig
 from synergy_elbow.cohort.geometry import layout_p3, p3_rest_angles
 from synergy_elbow.cohort.head import head_posture
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.cohort.recording import arm_posture
+from synergy_elbow.cohort.recording import PointElbow
 from synergy_elbow.cohort.schedule import reach_duration
 from synergy_elbow.cohort.traits import SubjectTraits, draw_traits
 from synergy_elbow.drl.arm import JOINTS, ArmConfig, build_mjcf
@@ -98,6 +98,7 @@ class User:
         self.hip = np.asarray(self.traits.hip_m, float)
         self._last_intact: tuple[bytes, FloatArray] | None = None
         self.rest_tip = self.tip(*self.rest())
+        self._posture = PointElbow.of(self.cohort, "P3", self.traits, self.rest_tip)
 
     def _set(self, shoulder: FloatArray, elbow: FloatArray) -> None:
         q = dict(zip(SHOULDER_JOINTS, shoulder, strict=True)) | {"el_x": elbow[0], "el_y": elbow[1]}
@@ -159,13 +160,13 @@ class User:
         the trunk at ``trunk``: the cohort's redundancy resolution (preferred swivel,
         palm-down pronation share) of that point in the thorax frame. The last answer is
         kept: a frame that asks twice for the same point (the oracle's command and the
-        user's intention) pays once (0.7 ms a call here, bench/bench_closed_loop.py)."""
+        user's intention) pays once; the point's own call (``cohort.recording.PointElbow``,
+        ``arm_posture`` on one point) is a few tens of microseconds."""
         tip = self.to_thorax(tip, trunk)
         key = tip.tobytes()
         if self._last_intact is not None and self._last_intact[0] == key:
             return self._last_intact[1].copy()
-        angles = arm_posture(self.cohort, "P3", self.traits, self.rest_tip, tip[None, :])
-        elbow = np.array([angles["el_x"][0], angles["el_y"][0]])
+        elbow = np.array(self._posture(tip))
         self._last_intact = (key, elbow)
         return elbow.copy()
 
