@@ -599,6 +599,38 @@ def test_the_warm_up_without_answers_leaves_every_answer_exact(user, tmp_path):
 # --- the per-frame user model against its reference formulas ----------------------------------
 
 
+def _rotation(axis: int, rad: float) -> np.ndarray:
+    """A right-handed rotation about the x (0), y (1) or z (2) axis."""
+    c, s = np.cos(rad), np.sin(rad)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out = np.eye(3)
+    out[i, i], out[i, j], out[j, i], out[j, j] = c, -s, s, c
+    return out
+
+
+def test_the_trunk_axes_are_the_exact_derivative_of_the_trunk_rotation():
+    """``trunk_matrix`` is the product Ry(rot) Rx(bend) Rz(-flex) written out, and each
+    trunk axis crossed with a point is that point's derivative: central differences of the
+    rotation agree to 1e-6 relative at many trunk angles."""
+    from synergy_elbow.closed_loop.user import trunk_axes, trunk_matrix
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        trunk = rng.uniform(-90.0, 90.0, 3)
+        flex, bend, rot = np.deg2rad(trunk)
+        product = _rotation(1, rot) @ _rotation(0, bend) @ _rotation(2, -flex)
+        rotation, axes = trunk_axes(trunk)
+        np.testing.assert_allclose(rotation, product, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(trunk_matrix(trunk), rotation)
+        p = rng.normal(size=3)
+        for k in range(3):
+            h = np.zeros(3)
+            h[k] = 1e-4  # deg
+            numeric = (trunk_matrix(trunk + h) - trunk_matrix(trunk - h)) @ p / np.deg2rad(2e-4)
+            exact = np.cross(axes[:, k], rotation @ p)
+            assert np.linalg.norm(exact - numeric) <= 1e-6 * np.linalg.norm(numeric)
+
+
 def test_the_point_elbow_is_the_cohorts_posture_of_one_point():
     """The intact elbow of one point (``PointElbow``, float arithmetic) is ``arm_posture``'s
     on that point alone (a path of points would be unwrapped along it), in and out of the
@@ -619,3 +651,90 @@ def test_the_point_elbow_is_the_cohorts_posture_of_one_point():
         np.testing.assert_allclose(
             u.intact_elbow(u.to_world(tips[0], trunk), trunk), expected[0], atol=1e-9
         )
+
+
+def _reference_body_step(user, shoulder, trunk, elbow_seen, velocity, *, cfg, weights, dt, rng,
+                         elbow_rate=None, coupling=None):  # fmt: skip
+    """``user.body_step`` as first written: two damped-least-squares solves and a
+    pseudo-inverse by ``np.linalg``, clipping joint by joint."""
+    from synergy_elbow.closed_loop.user import SHOULDER_JOINTS, TRUNK_JOINTS
+
+    def dls(J, v, w_inv):
+        jw = J * w_inv
+        return jw.T @ np.linalg.solve(jw @ J.T + cfg.damping_m**2 * np.eye(len(v)), v)
+
+    J = user.jacobian(shoulder, elbow_seen, trunk)
+    J_el = J[:, 6:]
+    v = velocity * dt
+    if elbow_rate is not None:
+        v = v - J_el @ np.deg2rad(elbow_rate)
+    J_sh = J[:, :3] if coupling is None else J[:, :3] + J_el @ coupling
+    arm = dls(J_sh, v, np.ones(3))
+    step = np.concatenate([arm, np.zeros(3)])
+    if cfg.trunk:
+        w_inv = 1.0 / weights[3:]
+        lean = dls(J[:, 3:6], v - J_sh @ arm, w_inv)
+        upright = -np.deg2rad(trunk) * cfg.posture_per_s * dt
+        jw = J[:, 3:6] * w_inv
+        pinv = jw.T @ np.linalg.solve(jw @ J[:, 3:6].T + cfg.damping_m**2 * np.eye(3), np.eye(3))
+        step[3:] = lean + (np.eye(3) - pinv @ J[:, 3:6]) @ upright
+    step = np.rad2deg(step)
+    speed = np.array([cfg.max_speed_deg_s] * 3 + [cfg.trunk_max_speed_deg_s] * 3) * dt
+    step = np.clip(step, -speed, speed)
+    step = step + cfg.motor_noise * np.abs(step) * rng.standard_normal(6)
+    new_shoulder = shoulder + step[:3]
+    for k, j in enumerate(SHOULDER_JOINTS):
+        new_shoulder[k] = min(max(new_shoulder[k], user.range_deg[j][0]), user.range_deg[j][1])
+    if not cfg.trunk:
+        return new_shoulder, trunk.copy()
+    new_trunk = trunk + step[3:]
+    for k, j in enumerate(TRUNK_JOINTS):
+        lo, hi = cfg.trunk_range_deg[j]
+        new_trunk[k] = min(max(new_trunk[k], lo), hi)
+    return new_shoulder, new_trunk
+
+
+def test_the_body_step_is_its_reference_formula(user):
+    """One adjugate solve per system (the lean and its upright pull in one), array
+    clipping: the reference's steps to 1e-9 relative, with and without the trunk, an own
+    elbow rate and an expected coupling, the limits reached."""
+    from synergy_elbow.closed_loop.user import body_step, effort_weights
+
+    rng = np.random.default_rng(5)
+    for control in (CONTROL, ControlConfig(trunk=False), ControlConfig(trunk_effort=0.2)):
+        weights = effort_weights(user.traits, trunk_effort=control.trunk_effort)
+        for k in range(100):
+            args = (
+                rng.uniform(-30, 60, 3),
+                rng.uniform(-15, 15, 3),
+                np.array([rng.uniform(-40, 40), rng.uniform(20, 120)]),
+                rng.normal(0, 0.5 if k % 2 else 3.0, 3),  # fast ones hit the speed limits
+            )
+            extra = {} if k % 3 else {"elbow_rate": rng.normal(0, 0.5, 2)}
+            if k % 4 == 1:
+                extra["coupling"] = rng.normal(0, 0.3, (2, 3))
+            kw = {"cfg": control, "weights": weights, "dt": 1 / 120, **extra}
+            got = body_step(user, *args, rng=np.random.default_rng(k), **kw)
+            ref = _reference_body_step(user, *args, rng=np.random.default_rng(k), **kw)
+            for a, b in zip(got, ref, strict=True):
+                np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+
+
+def test_the_plan_is_the_quintic_in_horner_form():
+    """The planner's state (one product of the powers of tau with the coefficients) is the
+    quintic's Horner evaluation, before, during and after the plan, and after a re-plan."""
+    from synergy_elbow.closed_loop.user import Planner
+
+    rng = np.random.default_rng(6)
+    plan = Planner(rng.normal(size=3), rng.normal(size=3), 0.8)
+    plan.replan(rng.normal(size=3), 0.3, min_s=0.2)
+    p0, V, A2, c3, c4, c5 = plan._c
+    for t in (*rng.uniform(0.0, 1.0, 50), 0.3, 0.8, 1.2):
+        tau = min(max((t - plan.t0) / plan.T, 0.0), 1.0)
+        pos = p0 + tau * (V + tau * (A2 + tau * (c3 + tau * (c4 + tau * c5))))
+        vel = V + tau * (2 * A2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
+        acc = 2 * A2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
+        if tau == 1.0:
+            pos, vel, acc = plan.goal, 0 * vel, 0 * acc
+        for a, b in zip(plan.state(t), (pos, vel / plan.T, acc / plan.T**2), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)

@@ -14,6 +14,7 @@ signal-dependent motor noise (Harris & Wolpert 1998); where the task leaves the 
 it returns upright.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -46,14 +47,28 @@ def trunk_matrix(trunk_deg: FloatArray) -> FloatArray:
     """Thorax-to-world rotation of the trunk angles (``TRUNK_JOINTS``):
     ``Ry(tr_rot) Rx(tr_bend) Rz(-tr_flex)``; all zeros is upright (the world is the upright
     thorax frame; a forward flexion is ``cohort.geometry.lean_matrix``'s lean)."""
-    flex, bend, rot = np.deg2rad(np.asarray(trunk_deg, float))
-    cz, sz = np.cos(-flex), np.sin(-flex)
-    cx, sx = np.cos(bend), np.sin(bend)
-    cy, sy = np.cos(rot), np.sin(rot)
-    rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-    ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    return ry @ rx @ rz
+    return trunk_axes(trunk_deg)[0]
+
+
+def trunk_axes(trunk_deg: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``trunk_matrix`` R and the world axes (3, 3; columns tr_flex, tr_bend, tr_rot) its
+    angles turn about: d (R p) / d angle = axis x (R p) per rad. The product of the three
+    rotations written out, and its exact derivative (the rotation axis of each factor,
+    carried through the factors to its left): no finite differences."""
+    flex, bend, rot = (math.radians(float(a)) for a in trunk_deg)
+    cz, sz = math.cos(-flex), math.sin(-flex)
+    cx, sx = math.cos(bend), math.sin(bend)
+    cy, sy = math.cos(rot), math.sin(rot)
+    rotation = np.array(
+        [
+            [cy * cz + sy * sx * sz, sy * sx * cz - cy * sz, sy * cx],
+            [cx * sz, cx * cz, -sx],
+            [cy * sx * sz - sy * cz, sy * sz + cy * sx * cz, cy * cx],
+        ]
+    )
+    # Ry Rx Rz(-flex): flexion about -(R z), bending about Ry x, rotation about y
+    axes = np.array([[-sy * cx, cy, 0.0], [sx, 0.0, 1.0], [-cy * cx, -sy, 0.0]])
+    return rotation, axes
 
 
 def effort_weights(traits: SubjectTraits, *, trunk_effort: float) -> FloatArray:
@@ -75,6 +90,9 @@ def effort_weights(traits: SubjectTraits, *, trunk_effort: float) -> FloatArray:
 
 
 UPRIGHT = np.zeros(3)
+_MUJOCO_COLUMNS = [JOINTS.index(j) for j in (*SHOULDER_JOINTS, *ELBOW)]
+_ARM_COLUMNS = [0, 1, 2, 6, 7]
+"""Where MuJoCo's shoulder and elbow columns go in ``User.jacobian``'s (3, 8)."""
 
 
 @dataclass
@@ -97,21 +115,42 @@ class User:
         self.range_deg = {j: ArmConfig().range_deg[j] for j in JOINTS}
         self.hip = np.asarray(self.traits.hip_m, float)
         self._last_intact: tuple[bytes, FloatArray] | None = None
+        self._q = np.zeros(len(JOINTS))  # the pose in MuJoCo's joint order, wrist straight
+        self._q_shoulder = [JOINTS.index(j) for j in SHOULDER_JOINTS]
+        self._q_elbow = [JOINTS.index(j) for j in ELBOW]
+        self._rotations: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+        self._step_limits: tuple | None = None  # body_step's, for its last (cfg, dt)
         self.rest_tip = self.tip(*self.rest())
         self._posture = PointElbow.of(self.cohort, "P3", self.traits, self.rest_tip)
 
     def _set(self, shoulder: FloatArray, elbow: FloatArray) -> None:
-        q = dict(zip(SHOULDER_JOINTS, shoulder, strict=True)) | {"el_x": elbow[0], "el_y": elbow[1]}
-        self.data.qpos[:] = np.deg2rad([q.get(j, 0.0) for j in JOINTS])
+        q = self._q
+        q[self._q_shoulder] = shoulder
+        q[self._q_elbow] = elbow
+        np.deg2rad(q, out=self.data.qpos)
         mujoco.mj_kinematics(self.model, self.data)
+
+    def _trunk(self, trunk: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``trunk_axes`` of these angles, kept for the few trunks a frame of the user's
+        chains turns points with (read-only arrays)."""
+        key = np.asarray(trunk, float).tobytes()
+        found = self._rotations.get(key)
+        if found is None:
+            if len(self._rotations) >= 64:
+                self._rotations.clear()
+            found = trunk_axes(trunk)
+            for a in found:
+                a.flags.writeable = False
+            self._rotations[key] = found
+        return found
 
     def to_world(self, point: FloatArray, trunk: FloatArray) -> FloatArray:
         """A point of the thorax frame in the world, the trunk at ``trunk`` (deg)."""
-        return self.hip + trunk_matrix(trunk) @ (np.asarray(point, float) - self.hip)
+        return self.hip + self._trunk(trunk)[0] @ (np.asarray(point, float) - self.hip)
 
     def to_thorax(self, point: FloatArray, trunk: FloatArray) -> FloatArray:
         """A world point in the thorax frame, the trunk at ``trunk`` (deg)."""
-        return self.hip + trunk_matrix(trunk).T @ (np.asarray(point, float) - self.hip)
+        return self.hip + self._trunk(trunk)[0].T @ (np.asarray(point, float) - self.hip)
 
     def tip(
         self, shoulder: FloatArray, elbow: FloatArray, trunk: FloatArray = UPRIGHT
@@ -132,22 +171,16 @@ class User:
 
     def jacobian(self, shoulder: FloatArray, elbow: FloatArray, trunk: FloatArray) -> FloatArray:
         """d fingertip (world) / d (sh_x, sh_y, sh_z, tr_flex, tr_bend, tr_rot, el_x, el_y),
-        m/rad (3, 8): MuJoCo's arm columns turned with the trunk, and the trunk's by central
-        differences of its rotation about the hip."""
+        m/rad (3, 8): MuJoCo's arm columns turned with the trunk, and the trunk's exact:
+        each trunk axis (``trunk_axes``) crossed with the fingertip about the hip."""
         self._set(shoulder, elbow)
         mujoco.mj_comPos(self.model, self.data)
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, self.site)
-        cols = [JOINTS.index(j) for j in (*SHOULDER_JOINTS, *ELBOW)]
-        local = self.data.site_xpos[self.site] - self.hip
+        rotation, axes = self._trunk(trunk)
         out = np.empty((3, 8))
-        arm = trunk_matrix(trunk) @ self._jac[:, cols]
-        out[:, :3], out[:, 6:] = arm[:, :3], arm[:, 3:]
-        h = 1e-4  # deg
-        for k in range(3):
-            step = np.zeros(3)
-            step[k] = h
-            diff = (trunk_matrix(trunk + step) - trunk_matrix(trunk - step)) @ local
-            out[:, 3 + k] = diff / np.deg2rad(2 * h)
+        out[:, _ARM_COLUMNS] = rotation @ self._jac[:, _MUJOCO_COLUMNS]
+        x, y, z = (rotation @ (self.data.site_xpos[self.site] - self.hip)).tolist()
+        out[:, 3:6] = np.array([[0.0, z, -y], [-z, 0.0, x], [y, -x, 0.0]]) @ axes  # axis x p
         return out
 
     def rest(self) -> tuple[FloatArray, FloatArray]:
@@ -224,14 +257,16 @@ class Planner:
         + c5 tau^5 with V = v0 T and A = a0 T^2."""
         self.t0, self.T = t0, max(T, 1e-3)
         d, V, A = self.goal - p0, v0 * self.T, a0 * self.T**2
-        self._c = (
-            p0,
-            V,
-            A / 2,
-            10 * d - 6 * V - 1.5 * A,
-            -15 * d + 8 * V + 1.5 * A,
-            6 * d - 3 * V - 0.5 * A,
-        )
+        self._c = np.array(
+            [
+                p0,
+                V,
+                A / 2,
+                10 * d - 6 * V - 1.5 * A,
+                -15 * d + 8 * V + 1.5 * A,
+                6 * d - 3 * V - 0.5 * A,
+            ]
+        )  # (6, 3): the coefficients of tau^0 ... tau^5
 
     def state(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Planned position, velocity and acceleration at ``t`` (at rest at the goal after
@@ -240,11 +275,19 @@ class Planner:
         if tau >= 1.0:
             zero = np.zeros_like(self.goal)
             return self.goal.copy(), zero, zero.copy()
-        tau = max(tau, 0.0)
-        p0, V, A2, c3, c4, c5 = self._c
-        pos = p0 + tau * (V + tau * (A2 + tau * (c3 + tau * (c4 + tau * c5))))
-        vel = V + tau * (2 * A2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
-        acc = 2 * A2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
+        t1 = max(tau, 0.0)
+        t2 = t1 * t1
+        t3 = t2 * t1
+        t4 = t3 * t1
+        # the powers of tau and their derivatives, one product with the coefficients
+        basis = np.array(
+            [
+                [1.0, t1, t2, t3, t4, t4 * t1],
+                [0.0, 1.0, 2 * t1, 3 * t2, 4 * t3, 5 * t4],
+                [0.0, 0.0, 2.0, 6 * t1, 12 * t2, 20 * t3],
+            ]
+        )
+        pos, vel, acc = basis @ self._c
         return pos, vel / self.T, acc / self.T**2
 
     def replan(self, seen: FloatArray, t: float, *, min_s: float) -> None:
@@ -314,13 +357,27 @@ class ElbowModel:
         scale = np.sqrt(self.power + NORMALISER_DEG2)
         z = x / scale
         error = d_seen - self.M @ x
-        self.M += self.rate * np.outer(error, z / scale) / (float(z @ z) + 1.0)
+        self.M += self.rate * (error[:, None] * (z / scale)) / (float(z @ z) + 1.0)
 
 
-def _dls(J: FloatArray, v: FloatArray, *, w_inv: FloatArray, damping_m: float) -> FloatArray:
-    """Weighted damped least squares: ``W^-1 J^T (J W^-1 J^T + damping^2 I)^-1 v``."""
-    jw = J * w_inv
-    return jw.T @ np.linalg.solve(jw @ J.T + damping_m**2 * np.eye(len(v)), v)
+def solve3(m: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.linalg.solve`` of one 3 x 3 system by its adjugate, in floats (a damped,
+    well-conditioned system; a few times faster than LAPACK's call on this size)."""
+    (a, b1, c), (d, e, f), (g, h, i) = m.tolist()
+    x, y, z = b.tolist()
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c0 + b1 * c1 + c * c2
+    return np.array(
+        [
+            (c0 * x + (c * h - b1 * i) * y + (b1 * f - c * e) * z) / det,
+            (c1 * x + (a * i - c * g) * y + (c * d - a * f) * z) / det,
+            (c2 * x + (b1 * g - a * h) * y + (a * e - b1 * d) * z) / det,
+        ]
+    )
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 
 
 def body_step(
@@ -359,28 +416,38 @@ def body_step(
     if elbow_rate is not None:
         v = v - J_el @ np.deg2rad(elbow_rate)
     J_sh = J[:, :3] if coupling is None else J[:, :3] + J_el @ coupling
-    arm = _dls(J_sh, v, w_inv=np.ones(3), damping_m=cfg.damping_m)
-    step = np.concatenate([arm, np.zeros(3)])
+    arm = J_sh.T @ solve3(J_sh @ J_sh.T + cfg.damping_m**2 * _EYE3, v)
+    step = np.zeros(6)
+    step[:3] = arm
     if cfg.trunk:
-        w_inv = 1.0 / weights[3:]
+        # the lean for the residual, and the upright pull in its null space: one system,
+        # W^-1 J^T M^-1 (residual - J upright) + upright (M = J W^-1 J^T + damping^2 I)
+        J_tr = J[:, 3:6]
+        jw = J_tr * (1.0 / weights[3:])
         residual = v - J_sh @ arm
-        lean = _dls(J[:, 3:6], residual, w_inv=w_inv, damping_m=cfg.damping_m)
         upright = -np.deg2rad(trunk) * cfg.posture_per_s * dt
-        jw = J[:, 3:6] * w_inv
-        pinv = jw.T @ np.linalg.solve(jw @ J[:, 3:6].T + cfg.damping_m**2 * np.eye(3), np.eye(3))
-        step[3:] = lean + (np.eye(3) - pinv @ J[:, 3:6]) @ upright
+        m = jw @ J_tr.T + cfg.damping_m**2 * _EYE3
+        step[3:] = jw.T @ solve3(m, residual - J_tr @ upright) + upright
     step = np.rad2deg(step)
-    speed = np.array([cfg.max_speed_deg_s] * 3 + [cfg.trunk_max_speed_deg_s] * 3) * dt
-    step = np.clip(step, -speed, speed)
+    lo, hi, speed = _limits(user, cfg, dt)
+    step = np.minimum(np.maximum(step, -speed), speed)
     step = step + cfg.motor_noise * np.abs(step) * rng.standard_normal(6)
-    new_shoulder = shoulder + step[:3]
-    for k, j in enumerate(SHOULDER_JOINTS):
-        lo, hi = user.range_deg[j]
-        new_shoulder[k] = min(max(new_shoulder[k], lo), hi)
+    new_shoulder = np.minimum(np.maximum(shoulder + step[:3], lo[:3]), hi[:3])
     if not cfg.trunk:
         return new_shoulder, trunk.copy()
-    new_trunk = trunk + step[3:]
-    for k, j in enumerate(TRUNK_JOINTS):
-        lo, hi = cfg.trunk_range_deg[j]
-        new_trunk[k] = min(max(new_trunk[k], lo), hi)
+    new_trunk = np.minimum(np.maximum(trunk + step[3:], lo[3:]), hi[3:])
     return new_shoulder, new_trunk
+
+
+def _limits(user: User, cfg: ControlConfig, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The range (lo, hi) of the shoulder's and the trunk's angles and their largest step
+    in a frame, deg (6,) each: kept on the user for the last (cfg, dt) asked."""
+    kept = user._step_limits
+    if kept is not None and kept[0] is cfg and kept[1] == dt:
+        return kept[2]
+    ranges = [user.range_deg[j] for j in SHOULDER_JOINTS]
+    ranges += [cfg.trunk_range_deg[j] for j in TRUNK_JOINTS]
+    lo, hi = (np.array([float(r[k]) for r in ranges]) for k in (0, 1))
+    speed = np.array([cfg.max_speed_deg_s] * 3 + [cfg.trunk_max_speed_deg_s] * 3) * dt
+    user._step_limits = (cfg, dt, (lo, hi, speed))
+    return lo, hi, speed
