@@ -40,6 +40,7 @@ from synergy_elbow.closed_loop.user import (
     body_step,
     effort_weights,
     min_jerk,
+    solve3,
 )
 from synergy_elbow.goal import GOAL_COLUMNS, VisionGoal
 from synergy_elbow.realtime.live import LiveRules
@@ -170,7 +171,7 @@ class CompensationElbow(ProsthesisElbow):
         user = self.user
         lean = user.tip(shoulder, self.elbow, trunk) - user.tip(shoulder, self.elbow, UPRIGHT)
         J = user.jacobian(shoulder, self.elbow, trunk)[:, 6:]
-        wanted = J.T @ np.linalg.solve(J @ J.T + self.damping**2 * np.eye(3), lean)
+        wanted = J.T @ solve3(J @ J.T + self.damping**2 * np.eye(3), lean)
         command = np.rad2deg(wanted) * self.gain  # deg/s
         self.velocity = self.velocity + self.alpha * (command - self.velocity)
         self.elbow = self.elbow + self.velocity / FS_HZ
@@ -197,6 +198,12 @@ class LivePredictor:
         self.handler = FrameHandler(predictor, cfg, outputs=tuple(meta.get("outputs", ELBOW)))
         self.noise = noise_deg
         self.angles = [i for i in range(len(self.columns)) if i not in goal]
+        streamed = [*SHOULDER_JOINTS, "hd_x", "hd_y", "hd_z", *GOAL_COLUMNS]
+        unknown = sorted(set(self.columns) - set(streamed))
+        if unknown:
+            raise ValueError(f"closed loop: the user streams no {unknown} (only {streamed})")
+        self._order = [streamed.index(c) for c in self.columns]
+        """Each column's place in (shoulder, head, goal) as ``_frame`` joins them."""
         self.vision = vision if goal else None
         """How the goal is located (a goal model: exact by default); None: no goal."""
         if goal and self.vision is None:
@@ -245,15 +252,14 @@ class LivePredictor:
     def _frame(self, shoulder, head, trunk) -> Frame:
         """This frame's datagram: the angles (plus the IMU's noise) and the goal, in the
         model's column order."""
-        angles = dict(zip(SHOULDER_JOINTS, shoulder, strict=True))
-        angles |= dict(zip(("hd_x", "hd_y", "hd_z"), head, strict=True))
+        parts = [np.asarray(shoulder, float), np.asarray(head, float)]
         assert self.rng is not None, "reset(rng) before the first frame"
         if self.vision is not None:
             assert self.user is not None and self.point is not None, "aim() before reset()"
-            angles |= dict(zip(GOAL_COLUMNS, self.user.goal_cm(self.point, trunk), strict=True))
-        values = np.array([angles[c] for c in self.columns])
+            parts.append(self.user.goal_cm(self.point, trunk))
+        values = np.concatenate(parts)[self._order]
         values[self.angles] += self.noise * self.rng.standard_normal(len(self.angles))
-        frame = Frame(self.seq, self.seq / FS_HZ, tuple(float(v) for v in values))
+        frame = Frame(self.seq, self.seq / FS_HZ, tuple(values.tolist()))
         self.seq += 1
         return frame
 
@@ -297,7 +303,8 @@ class Body:
 
 def _phase(user, source, planner, body, head0, head1, *, control, noise, until, stop):
     """Simulate frames until ``stop(t, tip)`` or ``until(t)`` of a frame at time ``t``;
-    returns the recorded rows (that frame the last) and the final body.
+    returns the recorded rows (``COLUMNS``, one array a frame; that frame the last) and the
+    final body.
 
     The user feels its shoulder and trunk now and its own elbow now (``proprioceptive``);
     a prosthesis it sees ``feedback_delay_s`` late, and with an internal model
@@ -357,7 +364,7 @@ def _phase(user, source, planner, body, head0, head1, *, control, noise, until, 
             intended.append(user.intact_elbow(planned_thorax))
         tip = user.tip(shoulder, elbow, trunk)
         base = user.shoulder_centre(trunk)
-        rows.append((t, *shoulder, *elbow, *head, *trunk, *tip, *planned, *base))
+        rows.append(np.concatenate(([t], shoulder, elbow, head, trunk, tip, planned, base)))
         if stop(t, tip) or until(t):
             return rows, Body(shoulder, trunk, elbow)
         t += dt
@@ -463,14 +470,10 @@ def episode_steps(
         until=lambda t: _last_before(t, min(back.end_s + 0.3, task.return_limit_s)),
         stop=lambda t, tip: False,
     )
-    frames = pd.concat(
-        [
-            pd.DataFrame(reach, columns=COLUMNS).assign(phase="reach"),
-            pd.DataFrame(ret, columns=COLUMNS).assign(phase="return"),
-        ],
-        ignore_index=True,
-    )
-    found = measures(frames, start, goal, touched[0] if touched else None, task=task)
+    reach, ret = np.array(reach), np.array(ret)
+    frames = pd.DataFrame(np.concatenate([reach, ret]), columns=COLUMNS)
+    frames["phase"] = ["reach"] * len(reach) + ["return"] * len(ret)
+    found = reach_measures(reach, start, goal, touched[0] if touched else None, task=task)
     return {**found, "planned_time_s": float(planner.end_s)}, frames
 
 
@@ -480,15 +483,25 @@ def measures(
     """Per episode, every measure over the same window, touched or not: the reach phase,
     from the target's appearance to its end (the touch plus the hold, or the time limit);
     the settling test over its last ``settle_window_s``."""
-    reach = frames[frames["phase"] == "reach"]
-    tip = reach[["x_m", "y_m", "z_m"]].to_numpy(float)
+    reach = frames.loc[frames["phase"] == "reach", COLUMNS].to_numpy(float)
+    return reach_measures(reach, start, goal, touched_s, task=task)
+
+
+def reach_measures(
+    reach: FloatArray, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig
+) -> dict:
+    """:func:`measures` of the reach phase's frames as an array (``COLUMNS``, one row a
+    frame), as ``episode_steps`` has them before it makes the table."""
+    col = {c: k for k, c in enumerate(COLUMNS)}
+    tip = reach[:, [col["x_m"], col["y_m"], col["z_m"]]]
     path = float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()) if len(tip) > 1 else 0.0
     distance = float(np.linalg.norm(goal - start))
-    window = reach[reach["t_s"] >= reach["t_s"].max() - task.settle_window_s]
-    swings = max(reversals(window[c].to_numpy(float), min_deg=task.swing_deg) for c in ELBOW)
-    sh = reach[list(SHOULDER_JOINTS)].to_numpy(float)
-    tr = reach[list(TRUNK_JOINTS)].to_numpy(float)
-    base = reach[["shoulder_x_m", "shoulder_y_m", "shoulder_z_m"]].to_numpy(float)
+    t = reach[:, col["t_s"]]
+    window = reach[t >= t.max() - task.settle_window_s]
+    swings = max(reversals(window[:, col[c]], min_deg=task.swing_deg) for c in ELBOW)
+    sh = reach[:, [col[c] for c in SHOULDER_JOINTS]]
+    tr = reach[:, [col[c] for c in TRUNK_JOINTS]]
+    base = reach[:, [col[c] for c in ("shoulder_x_m", "shoulder_y_m", "shoulder_z_m")]]
     return {
         "touched": touched_s is not None,
         "movement_time_s": float(touched_s) if touched_s is not None else float("nan"),
