@@ -11,6 +11,10 @@ model condition for ``--users`` users at once, one batched forward pass per fram
 the same users one after another; CPU per episode frame, both in one run, and the largest
 difference between the two runs' frames (float rounding of the batched pass).
 
+The user model's pieces (``user_model_us``): CPU microseconds per call of each per-frame
+call (``User.tip``, ``User.jacobian``, ``User.intact_elbow`` at a new point, ``body_step``,
+``Planner.state``, ``ElbowModel.learn``) at random poses, the median of five runs.
+
 Where the workflow has run the stage, it also reads the stage's own results: issue 26's goal
 (``figures.goal_check``: the best strategy other than intact and oracle against 99 % success,
 movement time within 10 % of the intact user's and trunk excursion within 5 deg of it,
@@ -69,6 +73,53 @@ def _time(user, name, exports, *, control, task, targets, seed) -> dict:
         "us_per_frame": 1e6 * cpu / frames,
         "arm_calls": arm_calls[0],
     }
+
+
+def user_model_us(user, control, *, calls: int = 400, repeats: int = 5) -> dict:
+    """CPU microseconds per call of each piece of the per-frame user model (median of
+    ``repeats`` runs of ``calls`` calls at random poses; a new fingertip point each call)."""
+    from synergy_elbow.closed_loop.user import Planner, body_step, effort_weights
+
+    rng = np.random.default_rng(0)
+    shoulder = rng.uniform(-30, 60, (calls, 3))
+    elbow = np.column_stack([rng.uniform(-40, 40, calls), rng.uniform(20, 120, calls)])
+    trunk = rng.uniform(-15, 15, (calls, 3))
+    velocity = rng.normal(0, 0.3, (calls, 3))
+    points = user.rest_tip + rng.uniform(-0.2, 0.2, (calls, 3))
+    weights = effort_weights(user.traits, trunk_effort=control.trunk_effort)
+    motor = np.random.default_rng(1)
+    planner = Planner(user.rest_tip, points[0], 0.8)
+    model = ElbowModel(control.learning_rate)
+    pieces = {
+        "tip": lambda k: user.tip(shoulder[k], elbow[k], trunk[k]),
+        "jacobian": lambda k: user.jacobian(shoulder[k], elbow[k], trunk[k]),
+        "intact_elbow": lambda k: user.intact_elbow(points[k], trunk[k]),
+        "body_step": lambda k: body_step(
+            user,
+            shoulder[k],
+            trunk[k],
+            elbow[k],
+            velocity[k],
+            cfg=control,
+            weights=weights,
+            dt=1 / 120,
+            rng=motor,
+            elbow_rate=velocity[k, :2],
+            coupling=0.1 * velocity[k, None, :].repeat(2, 0),
+        ),
+        "planner_state": lambda k: planner.state(k / calls),
+        "elbow_model_learn": lambda k: model.learn(elbow[k], shoulder[k], elbow[k]),
+    }
+    out = {}
+    for name, piece in pieces.items():
+        runs = []
+        for _ in range(repeats):
+            start = time.process_time()
+            for k in range(calls):
+                piece(k)
+            runs.append(1e6 * (time.process_time() - start) / calls)
+        out[name] = round(float(np.median(runs)), 1)
+    return out
 
 
 def _lockstep(cfg, exports, *, users: int, targets: int, control, task) -> dict:
@@ -178,6 +229,7 @@ def main() -> None:
         "what": f"{args.subject}, {args.targets} targets, 1 repetition, default user model",
         "cpu_model": cpu_model(),
         "intact_elbow_us": round(arm_us, 1),
+        "user_model_us": user_model_us(user, control),
         "conditions": {
             k: {
                 **{m: round(v, 4) for m, v in r.items()},
