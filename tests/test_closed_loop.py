@@ -635,7 +635,8 @@ def test_the_point_elbow_is_the_cohorts_posture_of_one_point():
     """The intact elbow of one point (``PointElbow``, float arithmetic) is ``arm_posture``'s
     on that point alone (a path of points would be unwrapped along it), in and out of the
     arm's reach, for able-bodied and amputee users."""
-    from synergy_elbow.cohort.recording import PointElbow, arm_posture
+    from synergy_elbow.cohort.point import PointElbow
+    from synergy_elbow.cohort.recording import arm_posture
 
     cohort = CohortConfig()
     rng = np.random.default_rng(4)

@@ -26,7 +26,7 @@ from synergy_elbow.closed_loop.slices import ControlConfig
 from synergy_elbow.cohort.geometry import layout_p3, p3_rest_angles
 from synergy_elbow.cohort.head import head_posture
 from synergy_elbow.cohort.params import CohortConfig
-from synergy_elbow.cohort.recording import PointElbow
+from synergy_elbow.cohort.point import PointElbow
 from synergy_elbow.cohort.schedule import reach_duration
 from synergy_elbow.cohort.traits import SubjectTraits, draw_traits
 from synergy_elbow.drl.arm import JOINTS, ArmConfig, build_mjcf
@@ -193,7 +193,7 @@ class User:
         the trunk at ``trunk``: the cohort's redundancy resolution (preferred swivel,
         palm-down pronation share) of that point in the thorax frame. The last answer is
         kept: a frame that asks twice for the same point (the oracle's command and the
-        user's intention) pays once; the point's own call (``cohort.recording.PointElbow``,
+        user's intention) pays once; the point's own call (``cohort.point.PointElbow``,
         ``arm_posture`` on one point) is a few tens of microseconds."""
         tip = self.to_thorax(tip, trunk)
         key = tip.tobytes()
