@@ -25,7 +25,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
-from common import ROOT, cpu_model  # bench/common.py (run as python bench/cohort_variability.py)
+from common import (  # bench/common.py (run as python bench/cohort_variability.py)
+    ROOT,
+    cpu_model,
+    recording_movements,
+)
 from scipy.signal import butter, find_peaks, sosfiltfilt
 
 from synergy_elbow.angles import ARM_ANGLES
@@ -35,7 +39,6 @@ from synergy_elbow.cohort.params import SESSIONS, CohortConfig
 from synergy_elbow.io.ue_adl import RATE_HZ, load_angles, load_markers, load_static
 from synergy_elbow.kinematics import arm_points
 from synergy_elbow.plumbing.config import validate_config
-from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.sanity import (
     METRICS,
     cohort_metrics,
@@ -86,17 +89,7 @@ def cohort_movements(cfg: dict) -> tuple[list[pd.DataFrame], dict]:
                 continue
             for session in SESSIONS[protocol]:
                 rec = generate_recording(protocol, subject, session, cfg=cohort, seed=cfg["seed"])
-                clean = check_recording(
-                    rec.samples,
-                    source=subject,
-                    fs_hz=pre["fs_hz"],
-                    max_gap_s=pre["max_gap_s"],
-                    min_duration_s=pre["min_duration_s"],
-                )
-                smooth = butterworth_lowpass(clean, fs_hz=pre["fs_hz"], **pre["filter"])
-                mv = segment_recording(
-                    smooth, rec.events, source=subject, fs_hz=pre["fs_hz"], **pre["segment"]
-                )
+                mv = recording_movements(rec, subject, pre)
                 for i, (key, value) in enumerate(
                     {"protocol": protocol, "subject": subject, "session": session}.items()
                 ):

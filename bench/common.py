@@ -40,3 +40,21 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def recording_movements(rec, subject: str, pre: dict):
+    """A generated recording's movements as the workflow's preprocessing makes them: the
+    check, the low-pass and the cut at the cues, with the ``preprocess`` config section."""
+    from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
+
+    clean = check_recording(
+        rec.samples,
+        source=subject,
+        fs_hz=pre["fs_hz"],
+        max_gap_s=pre["max_gap_s"],
+        min_duration_s=pre["min_duration_s"],
+    )
+    smooth = butterworth_lowpass(clean, fs_hz=pre["fs_hz"], **pre["filter"])
+    return segment_recording(
+        smooth, rec.events, source=subject, fs_hz=pre["fs_hz"], **pre["segment"]
+    )

@@ -12,12 +12,14 @@ import time
 from pathlib import Path
 
 import pandas as pd
-from common import cpu_model  # bench/common.py (run as python bench/fk_reference.py)
+from common import (  # bench/common.py (run as python bench/fk_reference.py)
+    cpu_model,
+    recording_movements,
+)
 
 from synergy_elbow.cohort import generate_recording
 from synergy_elbow.cohort.params import CohortConfig
 from synergy_elbow.plumbing.config import validate_config
-from synergy_elbow.preprocess import butterworth_lowpass, check_recording, segment_recording
 from synergy_elbow.studies.study3.evaluate import eval_subject, measured_touches
 from synergy_elbow.studies.study3.reach import arm_of
 from synergy_elbow.studies.study3.settings import FixedArmConfig
@@ -32,17 +34,7 @@ def touches(cfg: dict, overrides: dict) -> pd.DataFrame:
     n = cohort.subjects["P3"]
     for subject in [f"S{i:02d}" for i in range(1, n + 1)]:
         rec = generate_recording("P3", subject, "s1", cfg=cohort, seed=cfg["seed"])
-        clean = check_recording(
-            rec.samples,
-            source=subject,
-            fs_hz=pre["fs_hz"],
-            max_gap_s=pre["max_gap_s"],
-            min_duration_s=pre["min_duration_s"],
-        )
-        smooth = butterworth_lowpass(clean, fs_hz=pre["fs_hz"], **pre["filter"])
-        movements = segment_recording(
-            smooth, rec.events, source=subject, fs_hz=pre["fs_hz"], **pre["segment"]
-        )
+        movements = recording_movements(rec, subject, pre)
         arm = arm_of(rec.meta, mode=s3["arm"], fixed=FixedArmConfig.model_validate(s3["fixed_arm"]))
         subject_eval = eval_subject(subject, movements, rec.meta, arm)
         rows.append(measured_touches(subject_eval, radius_m=s3["touch_radius_m"]))
