@@ -1,7 +1,7 @@
 """The closed loop's table schemas, as plain data: ``plumbing.tables.SCHEMAS`` builds them
 (no import of ``tables`` here). Each entry holds a ``tables.Schema``'s fields but its name."""
 
-# a closed-loop episode's measures (closed_loop.sim.measures) and keys
+# a closed-loop episode's measures (closed_loop.sim.reach_measures) and keys
 _CLOSED_LOOP_RUNS = {
     "condition": "str",
     "subject": "str",

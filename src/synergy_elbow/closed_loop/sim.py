@@ -477,21 +477,13 @@ def episode_steps(
     return {**found, "planned_time_s": float(planner.end_s)}, frames
 
 
-def measures(
-    frames: pd.DataFrame, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig
-) -> dict:
-    """Per episode, every measure over the same window, touched or not: the reach phase,
-    from the target's appearance to its end (the touch plus the hold, or the time limit);
-    the settling test over its last ``settle_window_s``."""
-    reach = frames.loc[frames["phase"] == "reach", COLUMNS].to_numpy(float)
-    return reach_measures(reach, start, goal, touched_s, task=task)
-
-
 def reach_measures(
     reach: FloatArray, start: FloatArray, goal: FloatArray, touched_s, *, task: TaskConfig
 ) -> dict:
-    """:func:`measures` of the reach phase's frames as an array (``COLUMNS``, one row a
-    frame), as ``episode_steps`` has them before it makes the table."""
+    """Per episode, every measure over the same window, touched or not: the reach phase
+    (its frames as an array, ``COLUMNS``, one row a frame), from the target's appearance to
+    its end (the touch plus the hold, or the time limit); the settling test over its last
+    ``settle_window_s``."""
     col = {c: k for k, c in enumerate(COLUMNS)}
     tip = reach[:, [col["x_m"], col["y_m"], col["z_m"]]]
     path = float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()) if len(tip) > 1 else 0.0
