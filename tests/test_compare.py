@@ -47,6 +47,19 @@ def test_a_changed_value_a_dtype_and_a_missing_table_are_named(tmp_path, capsys)
     assert "3 tables, 0 identical, 3 differ" in capsys.readouterr().out
 
 
+def test_a_differing_column_says_how_many_values_differ_and_by_how_much(tmp_path):
+    before = pd.DataFrame({"x": [1.0, 2.0, 4.0, np.nan], "s": ["a", "b", "c", "d"]})
+    after = before.assign(x=[1.0, 2.0 + 1e-7, 4.0 - 4e-6, np.nan])
+    a = _run(tmp_path / "a", {"s/x.parquet": before, "s/t.parquet": before})
+    b = _run(tmp_path / "b", {"s/x.parquet": after, "s/t.parquet": before.assign(s=list("abzz"))})
+    why = {d.path: d.why for d in compare_runs(a, b)[1]}
+    x = why["results/s/x.parquet"]
+    assert x.startswith("column x, row 1")
+    assert "2 of 4 values differ" in x
+    assert "largest |difference| 4e-06 (relative 1e-06)" in x
+    assert why["results/s/t.parquet"].endswith("2 of 4 values differ")
+
+
 def test_a_renamed_and_an_added_column_compare_as_declared(tmp_path, capsys):
     """Study 3's vocabulary change: ``model`` (the kind) became ``kind``, and ``model`` now
     holds a new name; declared, the tables compare equal, and a changed value still counts.
@@ -72,7 +85,10 @@ def test_a_renamed_and_an_added_column_compare_as_declared(tmp_path, capsys):
     assert len(compare_runs(a, b)[1]) == 3
     n, diffs = compare_runs(a, b, renamed={"model": "kind"}, added=["model", "kind"])
     assert [(d.path, d.why) for d in diffs] == [
-        ("results/s/y.parquet", "column kind, row 1: 'g' before, 'gavg' after")
+        (
+            "results/s/y.parquet",
+            "column kind, row 1: 'g' before, 'gavg' after; 1 of 2 values differ",
+        )
     ]
     argv = [str(a), str(b), "--renamed", "model=kind", "--added", "model", "--added", "kind"]
     assert main(argv) == 1
@@ -96,7 +112,10 @@ def test_a_column_declared_as_text_compares_its_values_as_text(tmp_path, capsys)
     assert "dtype" in dict((d.path, d.why) for d in compare_runs(a, b)[1])["results/x.parquet"]
     n, diffs = compare_runs(a, b, as_text=["inputs", "subject"])
     assert [(d.path, d.why) for d in diffs] == [
-        ("results/y.parquet", "column inputs, row 1: '2' before, '3' after")
+        (
+            "results/y.parquet",
+            "column inputs, row 1: '2' before, '3' after; 1 of 2 values differ",
+        )
     ]
     assert main([str(a), str(b), "--as-text", "inputs"]) == 1
     assert "3 tables, 2 identical, 1 differ" in capsys.readouterr().out

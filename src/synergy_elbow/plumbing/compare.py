@@ -4,9 +4,11 @@
 both working directories (the MLflow store and the logs aside), drops the wall-time columns
 (``train_s``: how long a job took is no result), and requires the rest to be identical:
 same files, columns, dtypes, rows in the same order and exactly equal values (NaN equal to
-NaN). The tables' schema names ride in the Parquet metadata and are not compared. It prints
-one line per differing file and exits 1 if any differs, so a refactor can show that it
-changed no number (issue 12).
+NaN). A differing column is named with its first differing row, how many of its values
+differ and, if numeric, the largest difference (so a change said to be float rounding
+shows its size; the table still differs). The tables' schema names ride in the Parquet
+metadata and are not compared. It prints one line per differing file and exits 1 if any
+differs, so a refactor can show that it changed no number (issue 12).
 
 A refactor that renames a column says so: ``--renamed OLD=NEW`` compares the before run's
 ``OLD`` with the after run's ``NEW`` (in a table that had no ``NEW`` before and has one after;
@@ -26,6 +28,7 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 WALL_TIME_COLUMNS = frozenset({"train_s"})
@@ -123,8 +126,27 @@ def compare_values(a: pd.DataFrame, b: pd.DataFrame) -> str | None:
         same = (x.isna() & y.isna()) | (x == y).fillna(False)
         if not bool(same.all()):
             row = int((~same).to_numpy().nonzero()[0][0])
-            return f"column {column}, row {row}: {x.iloc[row]!r} before, {y.iloc[row]!r} after"
+            first = f"column {column}, row {row}: {x.iloc[row]!r} before, {y.iloc[row]!r} after"
+            return first + _extent(x, y, same)
     return None
+
+
+def _extent(x: pd.Series, y: pd.Series, same: pd.Series) -> str:
+    """How many of a column's values differ and, for a numeric column, by how much at most
+    (absolute, and relative to the before value): a change said to be float rounding shows
+    it, the tables still count as differing."""
+    text = f"; {int((~same).sum())} of {len(same)} values differ"
+    if not (pd.api.types.is_numeric_dtype(x) and not pd.api.types.is_bool_dtype(x)):
+        return text
+    a = x[~same].to_numpy(dtype=float)
+    b = y[~same].to_numpy(dtype=float)
+    both = np.isfinite(a) & np.isfinite(b)
+    if not both.any():
+        return text
+    delta = np.abs(b[both] - a[both])
+    scale = np.abs(a[both])
+    relative = np.divide(delta, scale, out=np.full_like(delta, np.inf), where=scale > 0)
+    return text + f", largest |difference| {delta.max():.3g} (relative {relative.max():.3g})"
 
 
 def compare_runs(
