@@ -2,6 +2,20 @@
 # share. Each study's names come from its torch-free names module (synergy_elbow.studies.
 # <study>.names); each rule's config slice is a typed model of the package
 # (synergy_elbow.slices, studies.<study>.slices, closed_loop.slices) built in the rule.
+#
+# What this file does when Snakemake parses the workflow (on every parse: the run's, a dry
+# run's, and each job's own on a cluster), all here and nowhere else, each on purpose:
+# - the config is validated and completed with its schema's defaults in place (as
+#   snakemake.utils.validate(..., set_default=True) does), so every rule's slice reads a
+#   complete config and an unknown or mistyped key fails before any job;
+# - the tracking settings are exported to the environment (tracking.configure_environment):
+#   every job, local or on a cluster, inherits the store's URI and the one invocation id its
+#   runs are grouped under; nothing is written;
+# - the dataset is discovered (Dataset.of): the cohort's names from the config, or the
+#   data folder's listing, Snakemake's glob_wildcards done with the importer's rules, with
+#   each recording's sidecar and column header (which subjects have elbow angles decides
+#   the DAG). No recording's samples are read, so a re-parse costs the listing and a
+#   header a file, not the data.
 import os
 from pathlib import Path
 
