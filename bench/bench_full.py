@@ -12,7 +12,9 @@ fresh folder and runs ``snakemake --cores N`` there, with ``SYNERGY_ELBOW_JOBSTA
 every job writes its own start, end and CPU (``tracking.run_script``; a commit older than
 that gives the totals only). CPU is the run's children's user + system time
 (``getrusage``), the snakemake process included. Run it on a quiet machine: the wall times
-are only as good as the machine is idle.
+are only as good as the machine is idle. ``schedule`` sets the wall against CPU per core,
+with and without the time the hypervisor stole from the machine over the run (``/proc/stat``
+steal; no process's CPU counts it), and the share other processes took.
 """
 
 import argparse
@@ -29,7 +31,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import yaml
-from common import cpu_model
+from common import cpu_model, machine_cpu_seconds
 
 ROOT = Path(__file__).resolve().parents[1]
 SUMMARIES = {
@@ -100,15 +102,47 @@ def sgemm_peak(n: int = 2048, repeats: int = 5, dtype: str = "float32") -> float
 
 
 def timed(cmd: list[str], cwd: Path, env: dict[str, str], log: Path) -> dict:
-    """Run ``cmd``; its wall seconds, its (and its children's) CPU seconds, exit code."""
+    """Run ``cmd``; its wall seconds, its (and its children's) CPU seconds, exit code, and
+    the machine's CPU time by kind over the same span (``machine_cpu_s``: every process's,
+    and the hypervisor's ``steal``), where the machine tells it."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    machine_before = machine_cpu_seconds()
     start = time.perf_counter()
     with log.open("w") as out:
         rc = subprocess.run(cmd, cwd=cwd, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    machine_after = machine_cpu_seconds()
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "rc": rc}
+    out = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "rc": rc}
+    if machine_before and machine_after:
+        out["machine_cpu_s"] = {
+            k: round(machine_after[k] - machine_before[k], 2) for k in machine_before
+        }
+    return out
+
+
+def schedule(run: dict, cores: int) -> dict:
+    """Issue 29's wall criterion, wall <= 1.05 x CPU / cores: the run's wall against its
+    CPU over the cores, and against its CPU plus the time the hypervisor stole from the
+    machine over the run (``steal``: no process's CPU counts it), and the share of the
+    machine's core-seconds that was stolen, and that other processes took (the machine's
+    user and system time beyond the run's own)."""
+    out = {"wall_over_cpu_per_core": round(run["wall_s"] / (run["cpu_s"] / cores), 3)}
+    machine = run.get("machine_cpu_s")
+    if machine:
+        steal = machine["steal"]
+        busy = machine["user"] + machine["nice"] + machine["system"]
+        core_s = cores * run["wall_s"]
+        out.update(
+            steal_s=round(steal, 1),
+            steal_share=round(steal / core_s, 4),
+            others_cpu_share=round(max(busy - run["cpu_s"], 0.0) / core_s, 4),
+            wall_over_cpu_and_steal_per_core=round(
+                run["wall_s"] / ((run["cpu_s"] + steal) / cores), 3
+            ),
+        )
+    return out
 
 
 def load_jobs(folder: Path) -> list[dict]:
@@ -320,6 +354,7 @@ def main() -> None:
     run = timed(snakemake, workdir, env, logs / "run.log")
     jobs = load_jobs(stats)
     result.update(wall_s=run["wall_s"], cpu_s=run["cpu_s"], rc=run["rc"])
+    result["schedule"] = schedule(run, args.cores)
     if args.setup:
         result["wall_with_setup_s"] = round(run["wall_s"] + result["setup"]["wall_s"], 1)
     result["sgemm_peak_gflops_after"] = round(sgemm_peak(), 1)

@@ -42,6 +42,26 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+PROC_STAT_FIELDS = ("user", "nice", "system", "idle", "iowait", "irq", "softirq", "steal")
+
+
+def machine_cpu_seconds(stat: str | None = None) -> dict[str, float] | None:
+    """The machine's CPU time since boot by kind, seconds summed over its cores (the first
+    line of ``/proc/stat``, in USER_HZ = 1/100 s), or None where there is none. ``steal``
+    is the time the hypervisor ran something else while this machine's vCPUs were ready:
+    no process's CPU time counts it, so a run's wall exceeds CPU / cores by about it."""
+    if stat is None:
+        try:
+            stat = Path("/proc/stat").read_text()
+        except OSError:
+            return None
+    fields = stat.splitlines()[0].split()
+    if fields[0] != "cpu":
+        return None
+    ticks = [int(v) for v in fields[1 : 1 + len(PROC_STAT_FIELDS)]]
+    return {k: v / 100.0 for k, v in zip(PROC_STAT_FIELDS, ticks, strict=True)}
+
+
 def recording_movements(rec, subject: str, pre: dict):
     """A generated recording's movements as the workflow's preprocessing makes them: the
     check, the low-pass and the cut at the cues, with the ``preprocess`` config section."""

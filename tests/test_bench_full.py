@@ -92,3 +92,35 @@ def test_the_efficiency_is_the_counted_flops_over_cpu_seconds_times_the_sgemm_ra
     assert out["flops"] == 4e12
     assert out["efficiency"] == 0.5  # 4e12 / (100 s x 80e9 FLOP/s)
     assert out["efficiency_how"]["trainer_flops"] == 3e12 and out["sgemm_gflops"] == 80.0
+
+
+def test_the_schedule_counts_the_time_the_hypervisor_stole(bench):
+    """/proc/stat's first line in USER_HZ; a run of 100 s wall on 2 cores with 187 s of
+    CPU and 13 s stolen from the machine is at 1.07 of CPU per core, 1.00 with the steal."""
+    from common import machine_cpu_seconds
+
+    before = machine_cpu_seconds("cpu  1000 0 100 500 0 0 0 200 0 0\ncpu0 1 2 3\n")
+    assert before == {
+        "user": 10.0,
+        "nice": 0.0,
+        "system": 1.0,
+        "idle": 5.0,
+        "iowait": 0.0,
+        "irq": 0.0,
+        "softirq": 0.0,
+        "steal": 2.0,
+    }
+    assert machine_cpu_seconds("intr 1 2 3\n") is None
+    run = {
+        "wall_s": 100.0,
+        "cpu_s": 187.0,
+        "machine_cpu_s": {"user": 185.0, "nice": 0.0, "system": 6.0, "steal": 13.0},
+    }
+    out = bench.schedule(run, cores=2)
+    assert out["wall_over_cpu_per_core"] == pytest.approx(1.07, abs=1e-3)
+    assert out["wall_over_cpu_and_steal_per_core"] == 1.0
+    assert out["steal_share"] == 0.065
+    assert out["others_cpu_share"] == 0.02
+    assert bench.schedule({"wall_s": 10.0, "cpu_s": 20.0}, cores=2) == {
+        "wall_over_cpu_per_core": 1.0
+    }
