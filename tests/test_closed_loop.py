@@ -463,6 +463,9 @@ def test_per_condition_spread_is_over_users_and_learning_is_per_block():
         conditions_table(episodes), synthetic=True, renderer="none", radius_m=0.05
     )
     assert "In the last block" not in text
+    # the oracle is set against the same goal: the bound on strategies that follow it
+    oracle_line = next(x for x in text.splitlines() if x.startswith("The oracle against"))
+    assert "success 94 %" in oracle_line and "**not met**" in oracle_line
     text = summary_markdown(
         conditions_table(episodes), synthetic=True, renderer="none", radius_m=0.05, last=(2, late)
     )
@@ -490,6 +493,10 @@ def test_the_goal_is_judged_on_the_best_strategy_other_than_intact_and_oracle():
     }
     better = goal_check(table[table["condition"] != "compensation"])
     assert better["condition"] == "g_6dof" and all(better["met"].values())
+    oracle = goal_check(table, "oracle")  # a named condition, the oracle included
+    assert oracle["condition"] == "oracle" and oracle["movement_time_ratio"] == 1.04
+    assert all(oracle["met"].values())
+    assert goal_check(table, "goal_6dof") == {}
 
 
 def _goal_export(tmp_path):

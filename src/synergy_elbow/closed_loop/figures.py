@@ -97,14 +97,21 @@ GOAL = {"success_pct": 99.0, "movement_time_ratio": 1.10, "trunk_excursion_deg":
 99 %, movement time within 10 % of the intact user's, trunk excursion within 5 deg of it."""
 
 
-def goal_check(table: pd.DataFrame) -> dict:
+def goal_check(table: pd.DataFrame, condition: str | None = None) -> dict:
     """The best strategy other than intact and oracle (most touched, then the shortest
-    movement time) against ``GOAL``: its values, each criterion met or not."""
+    movement time), or the ``condition`` named, against ``GOAL``: its values, each
+    criterion met or not ({} where there is none)."""
     by = table.set_index("condition")
-    others = by.drop(index=[c for c in ("intact", "oracle") if c in by.index])
-    if others.empty:
-        return {}
-    best = others.sort_values(["success_pct", "movement_time_s"], ascending=[False, True]).iloc[0]
+    if condition is not None:
+        if condition not in by.index or "intact" not in by.index:
+            return {}
+        best = by.loc[condition]
+    else:
+        others = by.drop(index=[c for c in ("intact", "oracle") if c in by.index])
+        if others.empty:
+            return {}
+        ranked = others.sort_values(["success_pct", "movement_time_s"], ascending=[False, True])
+        best = ranked.iloc[0]
     ratio = best["movement_time_s"] / by.loc["intact", "movement_time_s"]
     return {
         "condition": str(best.name),
@@ -597,6 +604,17 @@ def summary_markdown(
             f"the intact user's (at most {GOAL['movement_time_ratio']:.2f}), trunk range "
             f"{goal['trunk_excursion_deg']:+.1f}° beyond it (within "
             f"±{GOAL['trunk_excursion_deg']:.0f}°): **{verdict}**.",
+        ]
+    bound = goal_check(table, "oracle")
+    if bound:
+        verdict = "met" if all(bound["met"].values()) else "not met"
+        lines += [
+            "",
+            f"The oracle against the same goal (a perfect predictor of the intact elbow on "
+            f"the models' path: what following the intact elbow through this visual delay "
+            f"and actuator lag costs): success {bound['success_pct']:.0f} %, movement time "
+            f"{bound['movement_time_ratio']:.2f} of the intact user's, trunk range "
+            f"{bound['trunk_excursion_deg']:+.1f}° beyond it: **{verdict}**.",
         ]
     late = goal_check(last[1]) if last is not None else {}
     if late:
