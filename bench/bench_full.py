@@ -31,7 +31,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import yaml
-from common import cpu_model, machine_cpu_seconds
+from common import cpu_model, machine_cpu_seconds, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 SUMMARIES = {
@@ -384,10 +384,7 @@ def main() -> None:
             )
             result["one_p1_subject_changed"] = step
 
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    os.replace(tmp, args.out)
+    write_json(args.out, result)
     print(json.dumps({k: result[k] for k in ("wall_s", "cpu_s", "rc", "jobs")}, indent=2))
 
 

@@ -15,7 +15,7 @@ import os
 import time
 from pathlib import Path
 
-from common import ROOT, cpu_model, machine_cpu_seconds
+from common import ROOT, cpu_model, machine_cpu_seconds, write_json
 
 
 def spin(seconds: float) -> float:
@@ -56,10 +56,7 @@ def main() -> None:
         "spinners_cpu_share": round(sum(cpu) / core_s, 4),
         "wall_over_cpu_per_core_floor": round(1 / (1 - steal_share), 3),
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    os.replace(tmp, args.out)
+    write_json(args.out, result)
     print(json.dumps(result, indent=2))
 
 

@@ -15,14 +15,13 @@ per core, one thread each. Writes ``results/bench/study2_spread.json``.
 
 import argparse
 import json
-import os
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import yaml
-from common import ROOT, cpu_model
+from common import ROOT, cpu_model, write_json
 
 ARMS = {
     "fp32": {"precision": "fp32", "fused_adam": False},
@@ -144,10 +143,7 @@ def main() -> None:
         "summary": summary,
         "fits": fits,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    os.replace(tmp, args.out)
+    write_json(args.out, result)
     print(json.dumps(summary, indent=2))
 
 

@@ -1,5 +1,7 @@
 """Shared by the workflow benchmarks: one timed snakemake run of the default config."""
 
+import json
+import os
 import platform
 import subprocess
 import sys
@@ -29,6 +31,15 @@ def timed_snakemake(workdir: Path, cores: int, *targets: str) -> float:
     start = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=workdir, capture_output=True)
     return time.perf_counter() - start
+
+
+def write_json(path: Path, result: dict) -> None:
+    """``result`` as indented JSON at ``path``, written whole or not at all (a temp file
+    renamed), its folder made."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(result, indent=2))
+    os.replace(tmp, path)
 
 
 def cpu_model() -> str:

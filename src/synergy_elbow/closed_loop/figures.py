@@ -128,6 +128,22 @@ def goal_check(table: pd.DataFrame, condition: str | None = None) -> dict:
     }
 
 
+def _against_goal(check: dict, *, limits: bool = False) -> str:
+    """A ``goal_check`` as the summary words it, with each criterion's limit if asked."""
+    bounds = (
+        f"at least {GOAL['success_pct']:.0f} %",
+        f"at most {GOAL['movement_time_ratio']:.2f}",
+        f"within ±{GOAL['trunk_excursion_deg']:.0f}°",
+    )
+    success, time, trunk = (f" ({b})" if limits else "" for b in bounds)
+    verdict = "met" if all(check["met"].values()) else "not met"
+    return (
+        f"success {check['success_pct']:.0f} %{success}, movement time "
+        f"{check['movement_time_ratio']:.2f} of the intact user's{time}, trunk range "
+        f"{check['trunk_excursion_deg']:+.1f}° beyond it{trunk}: **{verdict}**"
+    )
+
+
 def plot_success(table: pd.DataFrame, episodes: pd.DataFrame, path: str) -> None:
     """Success per condition (bars: all users; dots: each user) and the movement times of
     the touched reaches (boxes over reaches, dots: each user's mean)."""
@@ -595,37 +611,26 @@ def summary_markdown(
     intact, oracle = by.loc["intact"], by.loc["oracle"]
     goal = goal_check(table)
     if goal:
-        verdict = "met" if all(goal["met"].values()) else "not met"
         lines += [
             "",
             f"The goal (issue 26) for the best strategy other than intact and oracle, "
-            f"`{goal['condition']}` here: success {goal['success_pct']:.0f} % (at least "
-            f"{GOAL['success_pct']:.0f} %), movement time {goal['movement_time_ratio']:.2f} of "
-            f"the intact user's (at most {GOAL['movement_time_ratio']:.2f}), trunk range "
-            f"{goal['trunk_excursion_deg']:+.1f}° beyond it (within "
-            f"±{GOAL['trunk_excursion_deg']:.0f}°): **{verdict}**.",
+            f"`{goal['condition']}` here: {_against_goal(goal, limits=True)}.",
         ]
     bound = goal_check(table, "oracle")
     if bound:
-        verdict = "met" if all(bound["met"].values()) else "not met"
         lines += [
             "",
             f"The oracle against the same goal (a perfect predictor of the intact elbow on "
             f"the models' path: what following the intact elbow through this visual delay "
-            f"and actuator lag costs): success {bound['success_pct']:.0f} %, movement time "
-            f"{bound['movement_time_ratio']:.2f} of the intact user's, trunk range "
-            f"{bound['trunk_excursion_deg']:+.1f}° beyond it: **{verdict}**.",
+            f"and actuator lag costs): {_against_goal(bound)}.",
         ]
     late = goal_check(last[1]) if last is not None else {}
     if late:
-        verdict = "met" if all(late["met"].values()) else "not met"
         lines += [
             "",
             f"In the last block (block {last[0]}, every target once more, the user's internal "
             f"model of the prosthesis learned over the blocks before): the best strategy is "
-            f"`{late['condition']}`, success {late['success_pct']:.0f} %, movement time "
-            f"{late['movement_time_ratio']:.2f} of the intact user's, trunk range "
-            f"{late['trunk_excursion_deg']:+.1f}° beyond it: **{verdict}**. Per block: "
+            f"`{late['condition']}`, {_against_goal(late)}. Per block: "
             "`learning.parquet`, `learning.png`.",
         ]
     valid = oracle["success_pct"] >= ORACLE_MIN_PCT
