@@ -3,7 +3,8 @@ one-thread processes, one per core, for S seconds; the machine's CPU time by kin
 that span (``/proc/stat``). Every process's CPU time leaves the stolen time out, so a run
 that keeps every core busy has a wall of at least CPU / cores / (1 - steal share): the
 floor under ``bench_full``'s ``schedule.wall_over_cpu_per_core`` on this machine today.
-Writes ``results/bench/steal.json``.
+Run it on an otherwise idle machine (``spinners_cpu_share`` near 1 - ``steal_share`` says
+it was). Writes ``results/bench/steal.json``.
 
     python bench/bench_steal.py [--seconds 60] [--cores 2]
 """
