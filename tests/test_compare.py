@@ -56,7 +56,7 @@ def test_a_differing_column_says_how_many_values_differ_and_by_how_much(tmp_path
     x = why["results/s/x.parquet"]
     assert x.startswith("column x, row 1")
     assert "2 of 4 values differ" in x
-    assert "largest |difference| 4e-06 (relative 1e-06)" in x
+    assert "largest |difference| 4e-06, largest relative 1e-06" in x
     assert why["results/s/t.parquet"].endswith("2 of 4 values differ")
 
 

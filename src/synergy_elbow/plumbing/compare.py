@@ -132,9 +132,9 @@ def compare_values(a: pd.DataFrame, b: pd.DataFrame) -> str | None:
 
 
 def _extent(x: pd.Series, y: pd.Series, same: pd.Series) -> str:
-    """How many of a column's values differ and, for a numeric column, by how much at most
-    (absolute, and relative to the before value): a change said to be float rounding shows
-    it, the tables still count as differing."""
+    """How many of a column's values differ and, for a numeric column, the largest absolute
+    difference and the largest relative to the before value (each its own maximum): a
+    change said to be float rounding shows it, the tables still count as differing."""
     text = f"; {int((~same).sum())} of {len(same)} values differ"
     if not (pd.api.types.is_numeric_dtype(x) and not pd.api.types.is_bool_dtype(x)):
         return text
@@ -146,7 +146,7 @@ def _extent(x: pd.Series, y: pd.Series, same: pd.Series) -> str:
     delta = np.abs(b[both] - a[both])
     scale = np.abs(a[both])
     relative = np.divide(delta, scale, out=np.full_like(delta, np.inf), where=scale > 0)
-    return text + f", largest |difference| {delta.max():.3g} (relative {relative.max():.3g})"
+    return text + f", largest |difference| {delta.max():.3g}, largest relative {relative.max():.3g}"
 
 
 def compare_runs(
