@@ -6,6 +6,7 @@ summaries' headline RMSEs. Writes ``results/bench/full.json``.
     python bench/bench_full.py                 # the working tree as it is, this venv
     python bench/bench_full.py --setup         # also time `make setup` (a fresh venv)
     python bench/bench_full.py --rev f7be2f6   # another commit, for a before/after pair
+    python bench/bench_full.py --overlay config/cohort_human.yaml   # the default with an overlay
 
 It copies the tree (tracked and untracked, not ignored files; or ``git archive REV``) into a
 fresh folder and runs ``snakemake --cores N`` there, with ``SYNERGY_ELBOW_JOBSTATS`` set so
@@ -314,6 +315,14 @@ def main() -> None:
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--workdir", type=Path, help="where to run (default: a temp folder)")
     parser.add_argument("--configfile", type=Path, help="another config (default: the tree's)")
+    parser.add_argument(
+        "--overlay",
+        type=Path,
+        action="append",
+        default=[],
+        help="a config overlay on top of the tree's config.yaml (as `--configfile config.yaml "
+        "OVERLAY`; repeatable)",
+    )
     parser.add_argument("--no-incremental", action="store_true", help="skip the P1 change")
     parser.add_argument("--out", type=Path, default=ROOT / "results/bench/full.json")
     args = parser.parse_args()
@@ -341,6 +350,13 @@ def main() -> None:
         python = workdir / ".venv/bin/python"
     env["PATH"] = f"{python.parent}{os.pathsep}{env['PATH']}"
     snakemake = [str(python.parent / "snakemake"), "--cores", str(args.cores)]
+    if args.overlay:  # copied beside the run, so that editing the original cannot reach it
+        copies = []
+        for i, overlay in enumerate(args.overlay):
+            copies.append(logs / f"overlay{i}_{overlay.name}")
+            copies[-1].write_text(overlay.read_text())
+        snakemake += ["--configfile", "config.yaml", *map(str, copies)]
+        result["overlays"] = {str(p): p.read_text() for p in args.overlay}
 
     result["sgemm_peak_gflops"] = round(sgemm_peak(), 1)
     # Without native bf16 (AVX2) torch emulates it: the 2048² product then took about 7 min
