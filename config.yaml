@@ -49,13 +49,13 @@ data:
     # Fitts intercept of the reach duration, s
     fitts_a_s: 0.25
     # Fitts slope of the reach duration, s/bit
-    fitts_b_s_per_bit: 0.1
+    fitts_b_s_per_bit: 0.17
     # effective target width in Fitts' index, m
     target_width_m: 0.03
     # per-subject log-SD of the duration scale (-)
-    speed_factor_sd: 0.15
+    speed_factor_sd: 0.22
     # trial-to-trial coefficient of variation of durations (-)
-    duration_cv: 0.07
+    duration_cv: 0.05
     # return duration / outward duration (-)
     return_duration_ratio: 1.05
     # per-subject mean hold (touch) time at the target, s
@@ -63,35 +63,35 @@ data:
     # trial-to-trial coefficient of variation of the hold (-)
     hold_cv: 0.2
     # population mean skew of every stroke's speed profile, the time warp tau + skew tau (1 - tau) of the minimum-jerk progress (0: symmetric; + peak earlier, longer deceleration) (-)
-    speed_skew_mean: 0.0
+    speed_skew_mean: 0.3
     # between-subject SD of the speed-profile skew (-)
-    speed_skew_subject_sd: 0.0
+    speed_skew_subject_sd: 0.2
     # trial-to-trial SD of the speed-profile skew (-)
-    speed_skew_trial_sd: 0.0
+    speed_skew_trial_sd: 0.15
     # population mean share of minimum snap blended into the minimum-jerk progress (0: minimum jerk; 1: minimum snap, a sharper peak; negative: flatter), kept within -4/3..1 where the speed stays single-peaked (-)
-    speed_peakedness_mean: 0.0
+    speed_peakedness_mean: 0.1
     # between-subject SD of the speed-profile peakedness (-)
-    speed_peakedness_subject_sd: 0.0
+    speed_peakedness_subject_sd: 0.5
     # trial-to-trial SD of the speed-profile peakedness (-)
-    speed_peakedness_trial_sd: 0.0
+    speed_peakedness_trial_sd: 0.4
     # how far a stroke's shape keeps the peak speed of the planned minimum-jerk stroke: its duration is scaled by (its peak / minimum jerk's peak) to this power (1: the peak speed stays, the duration changes; 0: the duration stays) (-)
     speed_shape_keeps_peak: 1.0
     # per-subject lateral path-curvature bias, SD as a fraction of the movement distance (-)
     curvature_bias_sd: 0.03
     # trial-to-trial curvature SD, fraction of distance
-    curvature_trial_sd: 0.01
+    curvature_trial_sd: 0.03
     # per-subject mean lift of the hand off the table in P1, fraction of distance (-)
-    table_lift_fraction: [0.03, 0.08]
+    table_lift_fraction: [0.05, 0.3]
     # trial-to-trial coefficient of variation of the P1 table lift (-)
-    table_lift_cv: 0.3
+    table_lift_cv: 0.2
     # population mean miss of the outward reach's primary sub-movement along the path, fraction of the distance (+ short of the target), taken up by a corrective sub-movement that ends with the reach (0 with the SDs 0: one stroke) (-)
-    correction_undershoot_mean: 0.0
+    correction_undershoot_mean: 0.05
     # trial-to-trial SD of the primary sub-movement's miss along the path, fraction (-)
-    correction_undershoot_sd: 0.0
+    correction_undershoot_sd: 0.035
     # trial-to-trial SD of the primary sub-movement's miss across the path (sideways; and vertically, except on the P1 table), fraction of the distance (-)
-    correction_lateral_sd: 0.0
+    correction_lateral_sd: 0.03
     # duration of the corrective sub-movement / duration of the reach (-)
-    correction_duration_fraction: 0.3
+    correction_duration_fraction: 0.35
     # trial-to-trial fingertip endpoint SD per axis, m
     endpoint_sd_m: 0.006
     # trial-to-trial SD of the returned rest position per axis, m

@@ -6,7 +6,7 @@ summaries' headline RMSEs. Writes ``results/bench/full.json``.
     python bench/bench_full.py                 # the working tree as it is, this venv
     python bench/bench_full.py --setup         # also time `make setup` (a fresh venv)
     python bench/bench_full.py --rev f7be2f6   # another commit, for a before/after pair
-    python bench/bench_full.py --overlay config/cohort_human.yaml   # the default with an overlay
+    python bench/bench_full.py --overlay config/cohort_minimum_jerk.yaml   # with an overlay
 
 It copies the tree (tracked and untracked, not ignored files; or ``git archive REV``) into a
 fresh folder and runs ``snakemake --cores N`` there, with ``SYNERGY_ELBOW_JOBSTATS`` set so

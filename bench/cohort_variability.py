@@ -10,10 +10,11 @@ report does not give: the time to peak speed (a fraction of the reach), and the
 between-subject SD of the elbow swivel and the forearm pronation at the end of the reach.
 Writes results/bench/cohort_variability.json (docs/cohort.md, "Against real people").
 
-    python bench/cohort_variability.py --overlay config/cohort_human.yaml
+    python bench/cohort_variability.py --overlay config/cohort_minimum_jerk.yaml
 
-``--real-only`` measures the database alone (its ``calibration`` entry holds the numbers the
-overlay's values come from).
+(the default cohort beside the one before its calibration on the database). ``--real-only``
+measures the database alone (its ``calibration`` entry holds the numbers the default
+cohort's reach-shape values come from).
 """
 
 import argparse
@@ -210,7 +211,7 @@ def real_path_shape(markers: dict) -> pd.DataFrame:
 
 
 def real_calibration(real: pd.DataFrame, ends: pd.DataFrame, shape: pd.DataFrame) -> dict:
-    """Per task the numbers the overlay's values come from (docs/cohort.md)."""
+    """Per task the numbers the cohort's reach-shape values come from (docs/cohort.md)."""
     out = {}
     for t, name in REAL_TASKS.items():
         m = real[real["task"] == t].groupby("subject")

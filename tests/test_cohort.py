@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from cohort_helpers import minimum_jerk_config
 from pydantic import ValidationError
 
 from synergy_elbow.angles import ARM_ANGLES, HEAD
@@ -152,8 +153,9 @@ def test_fingertip_reaches_targets(key: tuple[str, str], clean: dict) -> None:
     assert np.linalg.norm(rest - rec.meta["rest"], axis=1).max() < 0.03
 
 
-def test_bell_shaped_minimum_jerk_reaches(clean: dict) -> None:
-    rec = clean[("P3", "s1")]
+def test_bell_shaped_minimum_jerk_reaches() -> None:
+    cfg = minimum_jerk_config(sensor_noise_deg=(0.0, 0.0), drift_deg_per_sqrt_min=0.0)
+    rec = generate_recording("P3", "S01", "s1", cfg=cfg, seed=7)
     t = rec.samples["time_s"].to_numpy()
     for row in rec.truth.itertuples():
         idx = np.arange(np.searchsorted(t, row.onset_s), np.searchsorted(t, row.reach_end_s))
@@ -169,7 +171,10 @@ def test_bell_shaped_minimum_jerk_reaches(clean: dict) -> None:
 def test_durations_in_human_range(clean: dict) -> None:
     for rec in clean.values():
         out = rec.truth["reach_end_s"] - rec.truth["onset_s"]
-        assert out.between(0.3, 1.5).all()
+        # onset to reach end, the whole stroke: the real people's reaches take up to
+        # 1.17-1.29 s (p95) within the 10 %-of-peak window alone, which leaves out the slow
+        # ends (docs/cohort.md, "Against real people")
+        assert out.between(0.3, 2.0).all()
         assert out.std() > 0.01
 
 

@@ -1,11 +1,13 @@
 """The cohort's reach-shape variability (issue 27 item 5): skewed, sharper or flatter speed
-profiles, a corrective sub-movement, and the overlay config/cohort_human.yaml."""
+profiles, a corrective sub-movement, on by default, and the overlay
+config/cohort_minimum_jerk.yaml that turns them off (the cohort before issue 27 item 5)."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from cohort_helpers import minimum_jerk_config, minimum_jerk_overlay
 
 from synergy_elbow.cohort import CohortConfig, generate_recording
 from synergy_elbow.cohort.trajectory import (
@@ -30,7 +32,7 @@ def _speed(s: np.ndarray) -> np.ndarray:
     return np.gradient(s, TAU)
 
 
-def test_no_shape_is_exactly_minimum_jerk():
+def test_no_shape_is_exactlyminimum_jerk_config():
     assert np.array_equal(stroke_progress(TAU), minimum_jerk(TAU))
     assert peak_speed_factor(0.0, 0.0) == pytest.approx(1.0, abs=1e-6)
 
@@ -78,23 +80,19 @@ def test_a_corrected_stroke_lands_on_the_target_at_rest():
 
 
 def test_parameters_of_mechanisms_that_are_off_change_nothing():
-    base = generate_recording("P1", "S02", "d2", cfg=CohortConfig(), seed=3)
-    inert = CohortConfig(speed_shape_keeps_peak=0.2, correction_duration_fraction=0.5)
+    base = generate_recording("P1", "S02", "d2", cfg=minimum_jerk_config(), seed=3)
+    inert = minimum_jerk_config(speed_shape_keeps_peak=0.2, correction_duration_fraction=0.5)
     other = generate_recording("P1", "S02", "d2", cfg=inert, seed=3)
     assert base.samples.equals(other.samples) and base.meta == other.meta
 
 
 def test_shaping_the_profiles_leaves_the_other_draws_alone():
-    shaped = CohortConfig(speed_skew_trial_sd=0.2, speed_peakedness_trial_sd=0.4)
-    base = generate_recording("P1", "S02", "d2", cfg=CohortConfig(), seed=3)
+    shaped = minimum_jerk_config(speed_skew_trial_sd=0.2, speed_peakedness_trial_sd=0.4)
+    base = generate_recording("P1", "S02", "d2", cfg=minimum_jerk_config(), seed=3)
     other = generate_recording("P1", "S02", "d2", cfg=shaped, seed=3)
     # P1's cues are automatic: the same cue times and targets, the same traits
     assert base.events.equals(other.events) and base.meta == other.meta
     assert not base.samples.equals(other.samples)
-
-
-def _overlay() -> dict:
-    return yaml.safe_load((ROOT / "config" / "cohort_human.yaml").read_text())
 
 
 def _merged(base: dict, overlay: dict) -> dict:
@@ -104,9 +102,9 @@ def _merged(base: dict, overlay: dict) -> dict:
     return out
 
 
-def test_the_human_overlay_validates_and_only_changes_the_cohort():
+def test_the_minimum_jerk_overlay_validates_and_only_changes_the_cohort():
     base = yaml.safe_load((ROOT / "config.yaml").read_text())
-    overlay = _overlay()
+    overlay = minimum_jerk_overlay()
     assert set(overlay) == {"data"} and set(overlay["data"]) == {"synthetic"}
     cfg = validate_config(_merged(base, overlay))
     defaults = CohortConfig().model_dump(mode="json")
@@ -114,17 +112,14 @@ def test_the_human_overlay_validates_and_only_changes_the_cohort():
         assert cfg["data"]["synthetic"][key] == value != defaults[key], key
 
 
-def test_the_human_overlay_varies_the_reach_shape_more():
+def test_the_default_varies_the_reach_shape_more_thanminimum_jerk_config():
     cv = {}
-    for name, cfg in [
-        ("default", CohortConfig()),
-        ("human", CohortConfig.model_validate(_overlay()["data"]["synthetic"])),
-    ]:
+    for name, cfg in [("minimum_jerk", minimum_jerk_config()), ("default", CohortConfig())]:
         rec = generate_recording("P1", "S04", "d1", cfg=cfg, seed=1)
         m = movement_metrics(rec.samples, rec.truth, rec.meta)
         g = m.groupby("target")
         cv[name] = {
             k: float((g[k].std() / g[k].mean()).median()) for k in ("peak_mean_ratio", "path_ratio")
         }
-    assert cv["human"]["peak_mean_ratio"] > 2 * cv["default"]["peak_mean_ratio"]
-    assert cv["human"]["path_ratio"] > 2 * cv["default"]["path_ratio"]
+    assert cv["default"]["peak_mean_ratio"] > 2 * cv["minimum_jerk"]["peak_mean_ratio"]
+    assert cv["default"]["path_ratio"] > 2 * cv["minimum_jerk"]["path_ratio"]

@@ -5,16 +5,19 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 import pytest
+from cohort_helpers import minimum_jerk_config
 
 from synergy_elbow import sanity
 from synergy_elbow.cohort import CohortConfig, generate_recording
 
 CLEAN = CohortConfig(sensor_noise_deg=(0.0, 0.0), drift_deg_per_sqrt_min=0.0)
+# every reach one minimum-jerk stroke, whose peak/mean speed the report's reference knows
+CLEAN_MINIMUM_JERK = minimum_jerk_config(sensor_noise_deg=(0.0, 0.0), drift_deg_per_sqrt_min=0.0)
 
 
 @pytest.fixture(scope="module")
 def rec():
-    return generate_recording("P3", "S02", "s1", cfg=CLEAN, seed=11)
+    return generate_recording("P3", "S02", "s1", cfg=CLEAN_MINIMUM_JERK, seed=11)
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,10 @@
-"""Segmentation recovers the generator's known movement boundaries (default config)."""
+"""Segmentation recovers the generator's known movement boundaries: exactly on minimum-jerk
+reaches (the cohort before its calibration), within the threshold's cut on the default
+cohort's shaped ones."""
 
 import numpy as np
 import pytest
+from cohort_helpers import minimum_jerk_config
 
 from synergy_elbow.cohort import CohortConfig, generate_recording
 from synergy_elbow.plumbing.config import validate_config
@@ -14,8 +17,9 @@ CFG = validate_config({})["preprocess"]
 TOLERANCE_S = 0.15
 
 
-def _segments(protocol, subject, session, *, cues: bool):
-    rec = generate_recording(protocol, subject, session, cfg=CohortConfig(), seed=11)
+def _segments(protocol, subject, session, *, cues: bool, cohort=None):
+    cohort = cohort or minimum_jerk_config()
+    rec = generate_recording(protocol, subject, session, cfg=cohort, seed=11)
     clean = check_recording(rec.samples, source="gen", fs_hz=120, max_gap_s=0.25, min_duration_s=3)
     filtered = butterworth_lowpass(clean, fs_hz=120, **CFG["filter"])
     movements = segment_recording(
@@ -47,3 +51,20 @@ def test_onset_detection_without_cues_recovers_the_same_movements():
     assert found["target"].isna().all()
     np.testing.assert_allclose(found["onset"], truth["onset_s"], atol=TOLERANCE_S)
     np.testing.assert_allclose(found["offset"], truth["offset_s"], atol=TOLERANCE_S)
+
+
+@pytest.mark.parametrize(
+    ("protocol", "subject", "session"), [("P1", "S02", "d2"), ("P3", "A01", "s1")]
+)
+def test_shaped_reaches_are_found_within_the_thresholds_cut(protocol, subject, session):
+    """The default cohort's strokes start slowly or end in a long slow tail (skew,
+    peakedness, the correction): a 5 %-of-peak threshold then starts a movement later and
+    ends it earlier than the planned stroke, by up to a third of a reach, never the other
+    way. Every movement is still found, in order, on its target, inside its own stroke."""
+    found, truth = _segments(protocol, subject, session, cues=True, cohort=CohortConfig())
+    assert len(found) == len(truth)
+    assert found["target"].tolist() == truth["target"].tolist()
+    assert (found["onset"] >= truth["onset_s"] - 0.02).all()
+    assert (found["onset"] < truth["reach_end_s"]).all()
+    assert (found["offset"] <= truth["offset_s"] + 0.02).all()
+    assert (found["offset"] > truth["return_start_s"]).all()

@@ -62,32 +62,32 @@ class CohortConfig(BaseModel):
     reaction_time_s: Range = _f((0.25, 0.40), "per-subject mean reaction time range, s")
     reaction_time_sd_s: float = _f(0.05, "trial-to-trial SD of the reaction time, s")
     fitts_a_s: float = _f(0.25, "Fitts intercept of the reach duration, s")
-    fitts_b_s_per_bit: float = _f(0.10, "Fitts slope of the reach duration, s/bit")
+    fitts_b_s_per_bit: float = _f(0.17, "Fitts slope of the reach duration, s/bit")
     target_width_m: float = _f(0.03, "effective target width in Fitts' index, m")
-    speed_factor_sd: float = _f(0.15, "per-subject log-SD of the duration scale (-)")
-    duration_cv: float = _f(0.07, "trial-to-trial coefficient of variation of durations (-)")
+    speed_factor_sd: float = _f(0.22, "per-subject log-SD of the duration scale (-)")
+    duration_cv: float = _f(0.05, "trial-to-trial coefficient of variation of durations (-)")
     return_duration_ratio: float = _f(1.05, "return duration / outward duration (-)")
     hold_s: Range = _f((0.15, 0.35), "per-subject mean hold (touch) time at the target, s")
     hold_cv: float = _f(0.2, "trial-to-trial coefficient of variation of the hold (-)")
     speed_skew_mean: float = _f(
-        0.0,
+        0.3,
         "population mean skew of every stroke's speed profile, the time warp "
         "tau + skew tau (1 - tau) of the minimum-jerk progress (0: symmetric; + peak "
         "earlier, longer deceleration) (-)",
     )
-    speed_skew_subject_sd: float = _f(0.0, "between-subject SD of the speed-profile skew (-)")
-    speed_skew_trial_sd: float = _f(0.0, "trial-to-trial SD of the speed-profile skew (-)")
+    speed_skew_subject_sd: float = _f(0.2, "between-subject SD of the speed-profile skew (-)")
+    speed_skew_trial_sd: float = _f(0.15, "trial-to-trial SD of the speed-profile skew (-)")
     speed_peakedness_mean: float = _f(
-        0.0,
+        0.1,
         "population mean share of minimum snap blended into the minimum-jerk progress "
         "(0: minimum jerk; 1: minimum snap, a sharper peak; negative: flatter), kept "
         "within -4/3..1 where the speed stays single-peaked (-)",
     )
     speed_peakedness_subject_sd: float = _f(
-        0.0, "between-subject SD of the speed-profile peakedness (-)"
+        0.5, "between-subject SD of the speed-profile peakedness (-)"
     )
     speed_peakedness_trial_sd: float = _f(
-        0.0, "trial-to-trial SD of the speed-profile peakedness (-)"
+        0.4, "trial-to-trial SD of the speed-profile peakedness (-)"
     )
     speed_shape_keeps_peak: float = _f(
         1.0,
@@ -101,30 +101,30 @@ class CohortConfig(BaseModel):
         0.03,
         "per-subject lateral path-curvature bias, SD as a fraction of the movement distance (-)",
     )
-    curvature_trial_sd: float = _f(0.01, "trial-to-trial curvature SD, fraction of distance")
+    curvature_trial_sd: float = _f(0.03, "trial-to-trial curvature SD, fraction of distance")
     table_lift_fraction: Range = _f(
-        (0.03, 0.08),
+        (0.05, 0.30),
         "per-subject mean lift of the hand off the table in P1, fraction of distance (-)",
     )
     table_lift_cv: float = _f(
-        0.3, "trial-to-trial coefficient of variation of the P1 table lift (-)"
+        0.2, "trial-to-trial coefficient of variation of the P1 table lift (-)"
     )
     correction_undershoot_mean: float = _f(
-        0.0,
+        0.05,
         "population mean miss of the outward reach's primary sub-movement along the path, "
         "fraction of the distance (+ short of the target), taken up by a corrective "
         "sub-movement that ends with the reach (0 with the SDs 0: one stroke) (-)",
     )
     correction_undershoot_sd: float = _f(
-        0.0, "trial-to-trial SD of the primary sub-movement's miss along the path, fraction (-)"
+        0.035, "trial-to-trial SD of the primary sub-movement's miss along the path, fraction (-)"
     )
     correction_lateral_sd: float = _f(
-        0.0,
+        0.03,
         "trial-to-trial SD of the primary sub-movement's miss across the path (sideways; "
         "and vertically, except on the P1 table), fraction of the distance (-)",
     )
     correction_duration_fraction: float = _f(
-        0.3, "duration of the corrective sub-movement / duration of the reach (-)"
+        0.35, "duration of the corrective sub-movement / duration of the reach (-)"
     )
     endpoint_sd_m: float = _f(0.006, "trial-to-trial fingertip endpoint SD per axis, m")
     rest_sd_m: float = _f(0.004, "trial-to-trial SD of the returned rest position per axis, m")
