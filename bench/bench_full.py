@@ -351,12 +351,11 @@ def main() -> None:
     env["PATH"] = f"{python.parent}{os.pathsep}{env['PATH']}"
     snakemake = [str(python.parent / "snakemake"), "--cores", str(args.cores)]
     if args.overlay:  # copied beside the run, so that editing the original cannot reach it
-        copies = []
-        for i, overlay in enumerate(args.overlay):
-            copies.append(logs / f"overlay{i}_{overlay.name}")
-            copies[-1].write_text(overlay.read_text())
-        snakemake += ["--configfile", "config.yaml", *map(str, copies)]
         result["overlays"] = {str(p): p.read_text() for p in args.overlay}
+        copies = [logs / f"overlay{i}_{p.name}" for i, p in enumerate(args.overlay)]
+        for copy, text in zip(copies, result["overlays"].values(), strict=True):
+            copy.write_text(text)
+        snakemake += ["--configfile", "config.yaml", *map(str, copies)]
 
     result["sgemm_peak_gflops"] = round(sgemm_peak(), 1)
     # Without native bf16 (AVX2) torch emulates it: the 2048² product then took about 7 min
